@@ -1,0 +1,45 @@
+# irljax: `make bench` runs the navigation sweep, `make test` runs the CPU tests.
+# Both create .venv from pyproject.toml when it is missing or older than pyproject.toml.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+RESULTS ?= results
+BENCH_ARGS ?=
+
+.PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 clean
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
+
+lint: $(STAMP)
+	$(BIN)/ruff check irljax envs benchmarks tests
+	$(BIN)/ruff format --check irljax envs benchmarks tests
+
+# Full navigation suite at the paper's scale (Tables I-III, ablation, Figs. 5-8).
+bench: $(STAMP)
+	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation $(BENCH_ARGS)
+
+# A reduced configuration that finishes in a few minutes on a 2-core CPU.
+bench-quick: $(STAMP)
+	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation-quick --changes 3 --seeds 2 --iterations 40 --pretrain-iterations 150 $(BENCH_ARGS)
+
+speed: $(STAMP)
+	$(BIN)/python benchmarks/speed.py --out benchmarks/speed_results.json
+
+fig4: $(STAMP)
+	$(BIN)/python -m irljax fig4 --out $(RESULTS)/fig4.png
+
+clean:
+	rm -rf $(VENV) .pytest_cache

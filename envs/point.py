@@ -1,0 +1,191 @@
+"""2-D point navigation and puddle worlds (paper Section IV-B, Fig. 4).
+
+* ``nav-I``   (Type I): the goal moves; start at the origin, no puddles.
+* ``nav-II``  (Type II): three puddles move; start (-0.5, -0.5), goal (0.5, 0.5) fixed.
+* ``nav-III`` (Type III): goal and puddles move; start at the origin.
+
+Observation: the 2-D position. Action: a 2-D velocity, clipped to [-0.1, 0.1]^2.
+Reward: ``-d(pos, goal) - ctrl_cost * |a|^2 - puddle_penalty * hit`` where ``d`` is
+the Euclidean distance (or its square when ``squared_distance`` is 1; the paper's
+text says squared, the public code and the scale of Table I use Euclidean).
+A move that would end inside a puddle is rejected (the agent stays) and costs
+``puddle_penalty``. Done when within ``goal_tolerance`` of the goal.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from envs.base import Box, Environment
+
+PUDDLE_RADII = (0.10, 0.15, 0.20)
+MAX_SPEED = 0.1
+HALF_WIDTH = 0.5  # the unit square [-0.5, 0.5]^2
+
+
+@struct.dataclass
+class PointParams:
+    """Everything that differs between two point worlds. Shapes: ``P`` puddles."""
+
+    start: jax.Array  # [2]
+    goal: jax.Array  # [2]
+    puddle_centers: jax.Array  # [P, 2]
+    puddle_radii: jax.Array  # [P]
+    ctrl_cost: jax.Array  # []
+    puddle_penalty: jax.Array  # []
+    goal_tolerance: jax.Array  # []
+    squared_distance: jax.Array  # [] 0.0 (Euclidean, default) or 1.0 (squared)
+
+
+@struct.dataclass
+class PointState:
+    pos: jax.Array  # [2]
+    t: jax.Array  # [] int32
+
+
+def puddle_hit(pos: jax.Array, params: PointParams) -> jax.Array:
+    """True where ``pos`` [..., 2] lies inside (or on) any puddle."""
+    if params.puddle_centers.shape[-2] == 0:
+        return jnp.zeros(pos.shape[:-1], bool)
+    d = jnp.linalg.norm(pos[..., None, :] - params.puddle_centers, axis=-1)
+    return jnp.any(d <= params.puddle_radii, axis=-1)
+
+
+class PointWorld(Environment):
+    """Point navigation with ``n_puddles`` circular puddles (0 = plain navigation).
+
+    Args:
+      name: registry id.
+      n_puddles: static number of puddles.
+      move_goal / move_puddles: which quantities the change sampler redraws.
+      start / goal: fixed values for quantities that are not redrawn.
+      horizon: episode length H.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        n_puddles: int,
+        move_goal: bool,
+        move_puddles: bool,
+        start=(0.0, 0.0),
+        goal=(0.25, 0.25),
+        horizon: int = 100,
+        squared_distance: bool = False,
+    ):
+        if n_puddles > len(PUDDLE_RADII):
+            raise ValueError(f"at most {len(PUDDLE_RADII)} puddles, got {n_puddles}")
+        self.name = name
+        self.n_puddles = n_puddles
+        self.move_goal = move_goal
+        self.move_puddles = move_puddles
+        self._start = np.asarray(start, np.float32)
+        self._goal = np.asarray(goal, np.float32)
+        self.horizon = horizon
+        self._squared = float(squared_distance)
+
+    @property
+    def observation_space(self) -> Box:
+        return Box(np.full(2, -np.inf, np.float32), np.full(2, np.inf, np.float32))
+
+    @property
+    def action_space(self) -> Box:
+        return Box(np.full(2, -MAX_SPEED, np.float32), np.full(2, MAX_SPEED, np.float32))
+
+    def default_params(self) -> PointParams:
+        # Puddles of the public code's Type III layout (outside start and goal).
+        centers = np.array([[-0.25, 0.25], [0.0, -0.25], [0.25, 0.25]], np.float32)
+        return PointParams(
+            start=jnp.asarray(self._start),
+            goal=jnp.asarray(self._goal),
+            puddle_centers=jnp.asarray(centers[: self.n_puddles]).reshape(self.n_puddles, 2),
+            puddle_radii=jnp.asarray(PUDDLE_RADII[: self.n_puddles], jnp.float32),
+            ctrl_cost=jnp.float32(0.01),
+            puddle_penalty=jnp.float32(0.1),
+            goal_tolerance=jnp.float32(0.01),
+            squared_distance=jnp.float32(self._squared),
+        )
+
+    def sample_params(self, key: jax.Array) -> PointParams:
+        """Draw a random layout: goal ~ U[-0.5, 0.5]^2 (if it moves); puddle centres
+        ~ U[-0.5, 0.5]^2 by rejection so that start and goal are outside every puddle."""
+        p = self.default_params()
+        k_goal, k_pud = jax.random.split(key)
+        if self.move_goal:
+            goal = jax.random.uniform(k_goal, (2,), minval=-HALF_WIDTH, maxval=HALF_WIDTH)
+            p = p.replace(goal=goal)
+        if self.move_puddles and self.n_puddles > 0:
+            p = p.replace(puddle_centers=self._sample_puddles(k_pud, p))
+        return p
+
+    def _sample_puddles(self, key: jax.Array, p: PointParams) -> jax.Array:
+        keep_out = jnp.stack([p.start, p.goal])  # [2, 2]
+
+        def draw_one(key, radius):
+            def cond(c):
+                return c[1]
+
+            def body(c):
+                key, _, _ = c
+                key, sub = jax.random.split(key)
+                centre = jax.random.uniform(sub, (2,), minval=-HALF_WIDTH, maxval=HALF_WIDTH)
+                bad = jnp.any(jnp.linalg.norm(keep_out - centre, axis=-1) <= radius)
+                return key, bad, centre
+
+            _, _, centre = jax.lax.while_loop(cond, body, (key, jnp.bool_(True), jnp.zeros(2)))
+            return centre
+
+        keys = jax.random.split(key, self.n_puddles)
+        return jax.vmap(draw_one)(keys, p.puddle_radii)
+
+    def reset(self, key: jax.Array, params: PointParams) -> tuple[jax.Array, PointState]:
+        state = PointState(pos=params.start.astype(jnp.float32), t=jnp.int32(0))
+        return state.pos, state
+
+    def distance(self, pos: jax.Array, params: PointParams) -> jax.Array:
+        d = jnp.linalg.norm(pos - params.goal, axis=-1)
+        return jnp.where(params.squared_distance > 0.5, d**2, d)
+
+    def step(self, key, state: PointState, action: jax.Array, params: PointParams):
+        action = jnp.clip(action, -MAX_SPEED, MAX_SPEED)
+        proposal = state.pos + action
+        hit = puddle_hit(proposal, params)
+        pos = jnp.where(hit, state.pos, proposal)
+        dist = jnp.linalg.norm(pos - params.goal)
+        reward_dist = -self.distance(pos, params)
+        reward_ctrl = -params.ctrl_cost * jnp.sum(action**2)
+        reward_puddle = -params.puddle_penalty * hit.astype(jnp.float32)
+        reward = reward_dist + reward_ctrl + reward_puddle
+        t = state.t + 1
+        done = (dist < params.goal_tolerance) | (t >= self.horizon)
+        info = {
+            "reward_dist": reward_dist,
+            "reward_ctrl": reward_ctrl,
+            "reward_puddle": reward_puddle,
+            "hit_puddle": hit,
+            "reached_goal": dist < params.goal_tolerance,
+        }
+        return pos, PointState(pos=pos, t=t), reward, done, info
+
+
+def nav_type1(**kw) -> PointWorld:
+    return PointWorld("nav-I", n_puddles=0, move_goal=True, move_puddles=False, **kw)
+
+
+def nav_type2(**kw) -> PointWorld:
+    return PointWorld(
+        "nav-II",
+        n_puddles=3,
+        move_goal=False,
+        move_puddles=True,
+        start=(-0.5, -0.5),
+        goal=(0.5, 0.5),
+        **kw,
+    )
+
+
+def nav_type3(**kw) -> PointWorld:
+    return PointWorld("nav-III", n_puddles=3, move_goal=True, move_puddles=True, **kw)
