@@ -18,7 +18,9 @@ def draw_point_world(params, trajectories=None, ax=None, title: str | None = Non
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))
     ax.add_patch(Rectangle((-0.5, -0.5), 1.0, 1.0, fill=False, lw=1, ls="--", color="grey"))
-    for c, r in zip(np.asarray(params.puddle_centers), np.asarray(params.puddle_radii), strict=True):
+    for c, r in zip(
+        np.asarray(params.puddle_centers), np.asarray(params.puddle_radii), strict=True
+    ):
         ax.add_patch(Circle(tuple(c), float(r), color="black"))
     if trajectories is not None:
         for traj in trajectories:
@@ -49,8 +51,11 @@ def figure4(path: str, seed: int = 0) -> str:
 
     fig, axes = plt.subplots(2, 3, figsize=(10, 7))
     for col, (name, label) in enumerate(
-        [("nav-I", "Type I: goal changes"), ("nav-II", "Type II: puddles change"),
-         ("nav-III", "Type III: both change")]
+        [
+            ("nav-I", "Type I: goal changes"),
+            ("nav-II", "Type II: puddles change"),
+            ("nav-III", "Type III: both change"),
+        ]
     ):
         env = envs.make(name)
         prev, new = env.sample_change(jax.random.key(seed + col))

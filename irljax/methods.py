@@ -48,6 +48,9 @@ class MethodParams:
       reuse_decay: psi <- psi * reuse_decay each iteration.
       reuse_temperature: nu, p_i ~ exp(nu * score_i).
       reuse_score_shift: added to batch-mean returns before they enter the scores.
+      baseline: 1.0 subtracts a time-dependent baseline ``b_t = mean_i G_{i,t}`` (over
+        the episodes still running at t) from the reward-to-go before weighting, as
+        the rllab VPG the paper follows [14] does; 0.0 = none (the public code).
       lr: learning rate. gamma: discount.
       max_kl, cg_damping: TRPO's step bound and damping (TRPO learner only).
     """
@@ -67,6 +70,7 @@ class MethodParams:
     reuse_decay: jax.Array
     reuse_temperature: jax.Array
     reuse_score_shift: jax.Array
+    baseline: jax.Array
     lr: jax.Array
     gamma: jax.Array
     max_kl: jax.Array
@@ -91,6 +95,7 @@ BASE = dict(
     reuse_decay=0.8,
     reuse_temperature=0.01,
     reuse_score_shift=200.0,
+    baseline=1.0,
     lr=0.01,
     gamma=0.99,
     max_kl=0.01,
@@ -98,18 +103,24 @@ BASE = dict(
 )
 
 
+SUITE_KINDS = ("navigation", "mujoco-reacher", "mujoco")
+
+
 def _proposed(k):
     return dict(relaxed_episodes=k, weight_kind=WEIGHT_IW)
 
 
 def method_overrides(suite_kind: str = "navigation") -> dict[str, dict]:
-    """Method name -> overrides of :data:`BASE`. ``suite_kind``: navigation or mujoco.
+    """Method name -> overrides of :data:`BASE`.
 
+    ``suite_kind``: ``navigation``, ``mujoco-reacher`` or ``mujoco`` (locomotion).
     k = 100 burn-in episodes on navigation, 200 on MuJoCo (paper Sec. IV-B/C);
     PRPG decay 0.8 on navigation/Reacher, 0.5 on locomotion (public code).
     """
+    if suite_kind not in SUITE_KINDS:
+        raise ValueError(f"unknown suite kind {suite_kind!r}; valid: {', '.join(SUITE_KINDS)}")
     k = 100.0 if suite_kind == "navigation" else 200.0
-    decay = 0.8 if suite_kind == "navigation" else 0.5
+    decay = 0.5 if suite_kind == "mujoco" else 0.8
     ref_k = 40.0 if suite_kind == "navigation" else 0.0  # public code: 1-2 iterations / off
     return {
         "scratch": dict(init_from_pretrained=0.0),  # pretraining on M_{t-1}
@@ -132,11 +143,16 @@ def method_overrides(suite_kind: str = "navigation") -> dict[str, dict]:
             ratio_kind=RATIO_REFERENCE,
             weight_kind=WEIGHT_IW_REFERENCE,
             gamma=0.95,
+            baseline=0.0,
         ),
         "pr-ref": dict(
-            relaxed_episodes=ref_k, relax_kind=RELAX_NETWORK, ratio_kind=RATIO_REFERENCE, gamma=0.95
+            relaxed_episodes=ref_k,
+            relax_kind=RELAX_NETWORK,
+            ratio_kind=RATIO_REFERENCE,
+            gamma=0.95,
+            baseline=0.0,
         ),
-        "iw-ref": dict(weight_kind=WEIGHT_IW_REFERENCE, gamma=0.95),
+        "iw-ref": dict(weight_kind=WEIGHT_IW_REFERENCE, gamma=0.95, baseline=0.0),
     }
 
 
@@ -264,8 +280,9 @@ def episode_signal(
 ) -> tuple[jax.Array, jax.Array]:
     """The per-step learning signal ``A_{i,t}`` multiplying ``grad log pi(a_t|s_t)``.
 
-    For WEIGHT_NONE / IW kinds: ``w_i * G_{i,t}`` (eq. 13); for RWR kinds the return
-    transform ``lambda(r_i)`` replaces the reward-to-go.
+    For WEIGHT_NONE / IW kinds: ``w_i * (G_{i,t} - b_t)`` (eq. 13, with the optional
+    time-dependent baseline ``b_t``); for RWR kinds the return transform
+    ``lambda(r_i)`` replaces the reward-to-go (no baseline: lambda >= 0 by design).
 
     Args:
       reward_to_go, mask: [m, T]; returns: [m] discounted returns; u: scalar.
@@ -280,7 +297,9 @@ def episode_signal(
     w = jnp.select([kind == WEIGHT_IW, kind == WEIGHT_IW_REFERENCE], [iw, ref], ones)
     is_rwr = kind >= WEIGHT_RWR1
     lam = rwr_transform(returns, kind, exploration)
-    signal = jnp.where(is_rwr, lam[:, None] * jnp.ones_like(reward_to_go), w[:, None] * reward_to_go)
+    b = (reward_to_go * mask).sum(0) / jnp.maximum(mask.sum(0), 1.0)  # [T]
+    adv = reward_to_go - method.baseline * b
+    signal = jnp.where(is_rwr, lam[:, None] * jnp.ones_like(reward_to_go), w[:, None] * adv)
     return jax.lax.stop_gradient(signal), jnp.where(is_rwr, lam, w)
 
 

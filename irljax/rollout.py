@@ -75,9 +75,7 @@ def rollout(
             return (next_obs, next_state, alive & ~done), out
 
         keys = jax.random.split(k_steps, horizon)
-        _, (obs, actions, rewards, mask) = jax.lax.scan(
-            step, (obs0, state0, jnp.bool_(True)), keys
-        )
+        _, (obs, actions, rewards, mask) = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), keys)
         return obs, actions, rewards, mask
 
     obs, actions, rewards, mask = jax.vmap(one_episode)(jax.random.split(key, num_episodes))

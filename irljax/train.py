@@ -164,9 +164,9 @@ def make_adapt(config: TrainConfig):
         use_uniform = relax & (method.relax_kind == M.RELAX_UNIFORM)
         use_relaxed_net = relax & (method.relax_kind == M.RELAX_NETWORK)
         use_old = use_old & ~relax
-        behaviour = jnp.select(
-            [use_uniform, use_relaxed_net, use_old], [1, 2, 3], 0
-        ).astype(jnp.int32)
+        behaviour = jnp.select([use_uniform, use_relaxed_net, use_old], [1, 2, 3], 0).astype(
+            jnp.int32
+        )
         beh_params = jax.tree.map(
             lambda cur, rel, old: jnp.where(use_relaxed_net, rel, jnp.where(use_old, old, cur)),
             ls.params,
@@ -192,9 +192,7 @@ def make_adapt(config: TrainConfig):
         disc_returns = rtg[:, 0]
         avg_return = batch.rewards.sum(-1).mean()
         exploration = jnp.exp(log_std_old).mean()
-        signal, weights = M.episode_signal(
-            rtg, batch.mask, disc_returns, ls.u, exploration, method
-        )
+        signal, weights = M.episode_signal(rtg, batch.mask, disc_returns, ls.u, exploration, method)
         coef = jax.lax.stop_gradient(ratio * signal * batch.mask)
         norm = jnp.maximum(batch.mask.sum(), 1.0)
 
@@ -208,7 +206,7 @@ def make_adapt(config: TrainConfig):
             grads = jax.grad(lambda p: -surrogate(p))(ls.params)
             updates, opt_state = opt.update(grads, ls.opt_state, ls.params)
             params = jax.tree.map(lambda p, u: p - method.lr * u, ls.params, updates)
-            grad_norm = optax.global_norm(grads)
+            grad_norm = _global_norm(grads)
         else:
             valid = batch.mask
 
@@ -217,23 +215,23 @@ def make_adapt(config: TrainConfig):
                 kl = gaussian_kl(mean_old, log_std_old, mean, log_std)
                 return jnp.sum(kl * valid) / norm
 
-            params, info = trpo.trpo_step(
-                ls.params,
-                surrogate,
-                kl_fn,
+            trpo_config = trpo.TRPOConfig(
                 max_kl=method.max_kl,
                 damping=method.cg_damping,
                 cg_iters=config.cg_iters,
                 ls_steps=config.ls_steps,
             )
+            params, _ = trpo.trpo_step(ls.params, surrogate, kl_fn, trpo_config)
             opt_state = ls.opt_state
-            grad_norm = optax.global_norm(jax.grad(surrogate)(ls.params))
+            grad_norm = _global_norm(jax.grad(surrogate)(ls.params))
 
         # 5. bookkeeping
         batch_score = avg_return + method.reuse_score_shift
         s_old, u_old = M.update_score(ls.scores[0], ls.used[0], batch_score)
         s_new, u_new = M.update_score(ls.scores[1], ls.used[1], batch_score)
-        scores = jnp.where(use_old, jnp.stack([s_old, ls.scores[1]]), jnp.stack([ls.scores[0], s_new]))
+        scores = jnp.where(
+            use_old, jnp.stack([s_old, ls.scores[1]]), jnp.stack([ls.scores[0], s_new])
+        )
         used = jnp.where(use_old, jnp.stack([u_old, ls.used[1]]), jnp.stack([ls.used[0], u_new]))
         finite = jnp.isfinite(avg_return) & jnp.all(
             jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(params)])
@@ -304,3 +302,7 @@ def init_policy_shapes(config: TrainConfig):
     """Zeros with the policy's structure (a placeholder for 'no pretrained policy')."""
     shapes = jax.eval_shape(lambda k: init_policy(config, k), jax.random.key(0))
     return jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+
+
+def _global_norm(tree) -> jax.Array:
+    return jnp.sqrt(sum(jnp.sum(jnp.square(x)) for x in jax.tree.leaves(tree)))

@@ -86,9 +86,9 @@ class TRPOConfig:
     Attributes:
         max_kl: trust-region radius ``delta`` on the mean KL. Default 1e-2,
             the step size of Schulman et al. 2015's experiments and the
-            ``max_kl`` default of joschu/modular_rl. Note: the public code this
-            benchmark compares against used 1e-3 -- pass
-            ``TRPOConfig(max_kl=1e-3)`` to reproduce it.
+            ``max_kl`` default of joschu/modular_rl. Note: the public code
+            released with the paper this benchmark reproduces used 1e-3 --
+            pass ``TRPOConfig(max_kl=1e-3)`` to match it.
         damping: multiple of the identity added to the Fisher,
             ``F + damping * I``, in CG *and* in ``s^T F s`` (as in
             modular_rl / rllab). Default 1e-2 (modular_rl's ``cg_damping`` is
@@ -264,9 +264,11 @@ def trpo_step(
         ``params`` and equals it exactly when no line-search candidate was
         accepted; ``info`` is a :class:`TRPOInfo`.
 
-    The two functions are called at most ``cg_iters + 1`` times (Fisher
-    products), once (surrogate value and gradient), and ``ls_steps`` times
-    each (line search, stopping at the first accepted candidate).
+    Cost: ``surrogate_fn`` is differentiated once and evaluated at most
+    ``ls_steps`` more times; ``kl_fn`` gets at most ``cg_iters + 1``
+    Fisher-vector products, one evaluation at ``params`` (for ``info.kl`` on
+    rejection) and at most ``ls_steps`` line-search evaluations (the line
+    search stops at the first accepted candidate).
     """
     cfg = TRPOConfig() if config is None else config
     flat0, unravel = ravel_pytree(params)

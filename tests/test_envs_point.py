@@ -82,9 +82,11 @@ def test_jit_vmap_over_keys_and_params(name):
 
     def run(key, p):
         obs, s = env.reset(key, p)
+
         def body(s, a):
             obs, s, r, d, _ = env.step(key, s, a, p)
             return s, (obs, r)
+
         acts = jnp.full((10, 2), 0.07)
         return jax.lax.scan(body, s, acts)[1]
 

@@ -1,0 +1,205 @@
+"""MJX Swimmer, Hopper and HalfCheetah with a goal velocity (paper Section IV-C).
+
+The change distribution: ``v_goal ~ U[0, 2]``. Reward (SPEC section 4):
+
+    r = -|v_x - v_goal| - ctrl_cost * |a|^2,   ctrl_cost = 0.05
+
+where ``v_x = (x' - x) / dt`` is the torso's mean forward velocity over the env step:
+the difference of ``qpos[0]`` (the root x slide, i.e. the torso's x) before and after
+the ``n_frames`` substeps divided by ``dt = timestep * n_frames``, as gym and brax do.
+Done only at ``t >= horizon`` (100): no early termination (see :class:`Hopper`).
+
+| env         | asset (brax)     | timestep | n_frames | dt    | obs | act |
+|-------------|------------------|----------|----------|-------|-----|-----|
+| swimmer     | swimmer.xml      | 0.01     | 4        | 0.04  | 8   | 2   |
+| hopper      | hopper.xml       | 0.002    | 4        | 0.008 | 11  | 3   |
+| halfcheetah | half_cheetah.xml | 0.01     | 5        | 0.05  | 17  | 6   |
+
+Frame skips are gym's (= brax's ``n_frames``). Solver (all three): Newton,
+``opt.iterations = 1``, ``opt.ls_iterations = 4`` (brax's assets: 4-8 iterations,
+up to 50 line-search steps; H100 HalfCheetah: 0.39M -> 2.6M env-steps/s).
+Integrator: Euler with implicit joint damping (MuJoCo's default; brax removed RK4).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from mujoco import mjx
+
+from envs.mjx_base import MjxEnv, MjxState
+
+V_GOAL_RANGE = (0.0, 2.0)
+DEFAULT_V_GOAL = 1.0
+DEFAULT_CTRL_COST = 0.05
+
+
+@struct.dataclass
+class VelocityParams:
+    """What differs between two velocity-goal environments (float32 scalars)."""
+
+    v_goal: jax.Array  # [] target forward velocity (m/s)
+    ctrl_cost: jax.Array  # [] weight of |a|^2 in the reward
+
+
+def velocity_reward(
+    x_velocity: jax.Array, action: jax.Array, params: VelocityParams
+) -> tuple[jax.Array, jax.Array]:
+    """(reward_vel, reward_ctrl) = (-|v_x - v_goal|, -ctrl_cost * |a|^2)."""
+    return -jnp.abs(x_velocity - params.v_goal), -params.ctrl_cost * jnp.sum(action**2, axis=-1)
+
+
+class VelocityEnv(MjxEnv):
+    """A planar robot asked to move forward at ``params.v_goal``.
+
+    Subclasses set the asset, ``n_frames``, the reset noise and ``observe``.
+
+    Args:
+      name: registry id.
+      reset_noise_scale: half-width (or std) of the initial-state noise.
+      horizon, solver_iterations, ls_iterations: see :class:`envs.mjx_base.MjxEnv`.
+    """
+
+    reset_noise_scale: float = 0.1
+
+    def __init__(self, name: str, reset_noise_scale: float | None = None, **kw):
+        super().__init__(name, **kw)
+        if reset_noise_scale is not None:
+            self.reset_noise_scale = float(reset_noise_scale)
+        self._qpos0 = jnp.asarray(self.mj_model.qpos0, jnp.float32)
+
+    def default_params(self) -> VelocityParams:
+        return VelocityParams(
+            v_goal=jnp.float32(DEFAULT_V_GOAL), ctrl_cost=jnp.float32(DEFAULT_CTRL_COST)
+        )
+
+    def sample_params(self, key: jax.Array) -> VelocityParams:
+        """``v_goal ~ U[0, 2]``; ``ctrl_cost`` stays at 0.05."""
+        v = jax.random.uniform(key, minval=V_GOAL_RANGE[0], maxval=V_GOAL_RANGE[1])
+        return self.default_params().replace(v_goal=v)
+
+    def observe(self, data: mjx.Data) -> jax.Array:
+        raise NotImplementedError
+
+    def init_qpos_qvel(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """Gym/brax initial state: ``qpos0 + U(-s, s)``, ``qvel ~ U(-s, s)``."""
+        k_q, k_v = jax.random.split(key)
+        s = self.reset_noise_scale
+        qpos = self._qpos0 + jax.random.uniform(k_q, (self.sys.nq,), minval=-s, maxval=s)
+        qvel = jax.random.uniform(k_v, (self.sys.nv,), minval=-s, maxval=s)
+        return qpos, qvel
+
+    def reset(self, key: jax.Array, params: VelocityParams) -> tuple[jax.Array, MjxState]:
+        qpos, qvel = self.init_qpos_qvel(key)
+        data = self.init_data(qpos, qvel)
+        return self.observe(data), MjxState(data=data, t=jnp.int32(0))
+
+    def is_done(self, data: mjx.Data, t: jax.Array) -> jax.Array:
+        return t >= self.horizon
+
+    def step(self, key, state: MjxState, action: jax.Array, params: VelocityParams):
+        action = self.clip_action(action)
+        model = self.model(params)
+        x_before = state.data.qpos[0]
+        data = self.physics(model, state.data, action)
+        x_velocity = (data.qpos[0] - x_before) / self.dt
+        reward_vel, reward_ctrl = velocity_reward(x_velocity, action, params)
+        t = state.t + 1
+        info = {
+            "reward_vel": reward_vel,
+            "reward_ctrl": reward_ctrl,
+            "x_velocity": x_velocity,
+            "x_position": data.qpos[0],
+        }
+        info.update(self.extra_info(data))
+        obs = self.observe(data)
+        return obs, MjxState(data=data, t=t), reward_vel + reward_ctrl, self.is_done(data, t), info
+
+    def extra_info(self, data: mjx.Data) -> dict:
+        return {}
+
+
+class Swimmer(VelocityEnv):
+    """3-link swimmer in a viscous fluid (MJX's inertia-box fluid model).
+
+    Obs [8]: ``qpos[2:]`` (body angle, two joint angles), ``qvel`` (5). Action [2].
+    Reset: ``qpos0 + U(-0.1, 0.1)``, ``qvel ~ U(-0.1, 0.1)`` (gym/brax).
+    Frame skip 4 at timestep 0.01. Solver iterations 1 / ls_iterations 4 (only the two
+    joint limits are constraints; the swimmer has no contacts).
+    """
+
+    xml_file = "swimmer.xml"
+    n_frames = 4
+    _obs_size = 8
+    reset_noise_scale = 0.1
+
+    def observe(self, data: mjx.Data) -> jax.Array:
+        return jnp.concatenate([data.qpos[2:], data.qvel])
+
+
+class Hopper(VelocityEnv):
+    """One-legged hopper (brax's asset: only the foot collides with the floor).
+
+    No early termination by default: episodes run the fixed horizon (100) even after
+    the hopper falls, so every episode has the same length and a batch needs no
+    masking; ``info['healthy']`` reports brax's health test (torso z > 0.7, |pitch| <
+    0.2, |q[2:], qd| < 100) and ``terminate_when_unhealthy=True`` makes it end episodes.
+    Obs [11]: torso height (``1.25 + qpos[1]``, as brax/gym), ``qpos[2:]`` (pitch and 3
+    joint angles), ``clip(qvel, -10, 10)`` (6). Action [3]. Reset: ``qpos0 + U(-0.005, 0.005)``,
+    ``qvel ~ U(-0.005, 0.005)`` (gym/brax). Frame skip 4 at timestep 0.002. Solver iterations 1 /
+    ls_iterations 4.
+    """
+
+    xml_file = "hopper.xml"
+    n_frames = 4
+    _obs_size = 11
+    reset_noise_scale = 5e-3
+
+    def __init__(self, name: str, terminate_when_unhealthy: bool = False, **kw):
+        super().__init__(name, **kw)
+        self.terminate_when_unhealthy = bool(terminate_when_unhealthy)
+        self._torso_z0 = float(self.mj_model.body("torso").pos[2])
+
+    def observe(self, data: mjx.Data) -> jax.Array:
+        height = data.qpos[1:2] + self._torso_z0
+        return jnp.concatenate([height, data.qpos[2:], jnp.clip(data.qvel, -10.0, 10.0)])
+
+    def healthy(self, data: mjx.Data) -> jax.Array:
+        z = data.qpos[1] + self._torso_z0
+        angle = data.qpos[2]
+        state_vec = jnp.concatenate([data.qpos[2:], data.qvel])
+        return (z > 0.7) & (jnp.abs(angle) < 0.2) & jnp.all(jnp.abs(state_vec) < 100.0)
+
+    def is_done(self, data: mjx.Data, t: jax.Array) -> jax.Array:
+        done = t >= self.horizon
+        if self.terminate_when_unhealthy:
+            done = done | ~self.healthy(data)
+        return done
+
+    def extra_info(self, data: mjx.Data) -> dict:
+        return {"healthy": self.healthy(data)}
+
+
+class HalfCheetah(VelocityEnv):
+    """Planar cheetah. Obs [17]: ``qpos[1:]`` (8), ``qvel`` (9). Action [6].
+
+    Reset: ``qpos0 + U(-0.1, 0.1)``, ``qvel ~ 0.1 * N(0, 1)`` (gym/brax). Frame skip 5
+    at timestep 0.01. Solver iterations 1 / ls_iterations 4 (5 capsule-floor contacts
+    and the 6 joint limits).
+    """
+
+    xml_file = "half_cheetah.xml"
+    n_frames = 5
+    _obs_size = 17
+    reset_noise_scale = 0.1
+
+    def init_qpos_qvel(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+        k_q, k_v = jax.random.split(key)
+        s = self.reset_noise_scale
+        qpos = self._qpos0 + jax.random.uniform(k_q, (self.sys.nq,), minval=-s, maxval=s)
+        qvel = s * jax.random.normal(k_v, (self.sys.nv,))
+        return qpos, qvel
+
+    def observe(self, data: mjx.Data) -> jax.Array:
+        return jnp.concatenate([data.qpos[1:], data.qvel])

@@ -1,0 +1,5 @@
+import sys
+
+from irljax.cli import main
+
+sys.exit(main())

@@ -1,0 +1,314 @@
+"""Command line: ``irljax`` / ``python -m irljax``.
+
+    irljax bench  [--suites nav-I,nav-II,nav-III] [--out DIR] [options]   run suites + report
+    irljax run    SUITE [--change I] [--out DIR] [options]                one suite (or change)
+    irljax report RESULTS_DIR [--out DIR]                                 tables + figures
+    irljax fig4   [--out PATH]                                            Fig. 4-style picture
+    irljax list                                                           envs, methods, suites
+
+Every option is validated (unknown suite, method or key, impossible size) before
+anything is compiled.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import pathlib
+import sys
+
+DEFAULT_NAV = "nav-I,nav-II,nav-III"
+
+
+def _kv(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    k, v = text.split("=", 1)
+    return k.strip(), v.strip()
+
+
+def _literal(v: str):
+    try:
+        return ast.literal_eval(v)
+    except (ValueError, SyntaxError):
+        return v
+
+
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from e
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _add_sweep_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("protocol (defaults: the paper's settings per suite)")
+    g.add_argument("--changes", type=_positive, help="random changes M_{t-1} -> M_t (paper: 20)")
+    g.add_argument("--seeds", type=_positive, help="seeds per change and method (paper: 5)")
+    g.add_argument(
+        "--iterations",
+        type=_positive,
+        help="adaptation iterations (paper: 100 Types I/III, 500 Type II)",
+    )
+    g.add_argument(
+        "--pretrain-iterations", type=_positive, help="iterations of pretraining on M_{t-1}"
+    )
+    g.add_argument(
+        "--batch-episodes",
+        type=_positive,
+        help="episodes per iteration m (paper: 20 navigation, 50 MuJoCo)",
+    )
+    g.add_argument(
+        "--methods", help="comma-separated method names (default: every method of the suite)"
+    )
+    g.add_argument("--seed", type=int, help="suite seed (changes and run keys derive from it)")
+    g.add_argument(
+        "--set",
+        action="append",
+        type=_kv,
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a method number for every method, e.g. --set lr=0.02 --set u0=5 "
+        "(keys: MethodParams fields)",
+    )
+    g.add_argument(
+        "--config",
+        action="append",
+        type=_kv,
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a TrainConfig field, e.g. --config optimizer=sgd --config hidden=(64,64)",
+    )
+    e = p.add_argument_group("execution")
+    e.add_argument(
+        "--chunk-size", type=_positive, help="runs per compiled call (default: automatic)"
+    )
+    e.add_argument(
+        "--no-latency",
+        action="store_true",
+        help="skip the single-run timing used by Table II / Fig. 6",
+    )
+    e.add_argument("--quiet", action="store_true", help="no progress bar")
+    e.add_argument(
+        "--distributed",
+        action="store_true",
+        help="call jax.distributed.initialize() first (multi-host)",
+    )
+
+
+def _suite_from_args(name: str, args):
+    from irljax.suites import get_suite
+
+    ov = {}
+    for field in (
+        "changes",
+        "seeds",
+        "iterations",
+        "pretrain_iterations",
+        "batch_episodes",
+        "seed",
+    ):
+        v = getattr(args, field, None)
+        if v is not None:
+            ov[field] = v
+    if args.methods:
+        ov["methods"] = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    return get_suite(name, **ov)
+
+
+def _overrides(args):
+    import irljax.methods as M
+    from irljax.train import TrainConfig
+
+    mfields = {f.name for f in dataclasses.fields(M.MethodParams)}
+    method_ov = {}
+    for k, v in args.set:
+        if k not in mfields:
+            raise ValueError(
+                f"--set: unknown method parameter {k!r}; valid: {', '.join(sorted(mfields))}"
+            )
+        try:
+            method_ov[k] = float(v)
+        except ValueError as e:
+            raise ValueError(f"--set {k}: expected a number, got {v!r}") from e
+    cfields = {f.name for f in dataclasses.fields(TrainConfig)} - {
+        "env",
+        "iterations",
+        "batch_episodes",
+    }
+    config_ov = {}
+    for k, v in args.config:
+        if k not in cfields:
+            raise ValueError(f"--config: unknown key {k!r}; valid: {', '.join(sorted(cfields))}")
+        config_ov[k] = _literal(v)
+    return method_ov, config_ov
+
+
+def _validate(suites, method_ov, config_ov):
+    """Build everything that can fail on bad input, without compiling."""
+    from irljax.sweep import method_table, train_config
+
+    for s in suites:
+        train_config(s, **config_ov)
+        train_config(s, pretrain=True, **config_ov)
+        method_table(s, method_ov)
+
+
+def _maybe_distributed(args):
+    if getattr(args, "distributed", False):
+        import jax
+
+        jax.distributed.initialize()
+
+
+def cmd_bench(args) -> int:
+    from irljax.sweep import run_suite
+
+    names = [n.strip() for n in args.suites.split(",") if n.strip()]
+    suites = [_suite_from_args(n, args) for n in names]
+    method_ov, config_ov = _overrides(args)
+    _validate(suites, method_ov, config_ov)
+    _maybe_distributed(args)
+    root = pathlib.Path(args.out)
+    for s in suites:
+        run_suite(
+            s,
+            root / s.name,
+            chunk_size=args.chunk_size,
+            method_overrides=method_ov,
+            config_overrides=config_ov,
+            progress=not args.quiet,
+            measure_latency=not args.no_latency,
+        )
+    from irljax.report import write_report
+
+    paths = write_report(root)
+    print(f"results in {root}: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def cmd_run(args) -> int:
+    from irljax.sweep import run_suite
+
+    suite = _suite_from_args(args.suite, args)
+    method_ov, config_ov = _overrides(args)
+    _validate([suite], method_ov, config_ov)
+    _maybe_distributed(args)
+    out = pathlib.Path(args.out or f"results/{suite.name}")
+    changes = None if args.change is None else [args.change]
+    run_suite(
+        suite,
+        out,
+        chunk_size=args.chunk_size,
+        method_overrides=method_ov,
+        config_overrides=config_ov,
+        changes_subset=changes,
+        progress=not args.quiet,
+        measure_latency=not args.no_latency,
+    )
+    if changes is None:
+        from irljax.report import write_report
+
+        write_report(out.parent if args.report_parent else out)
+    print(f"results in {out}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from irljax.report import write_report
+
+    paths = write_report(pathlib.Path(args.results), args.out)
+    for k, p in paths.items():
+        print(f"{k}: {p}")
+    return 0
+
+
+def cmd_fig4(args) -> int:
+    from envs.render import figure4
+
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    print(figure4(str(out), seed=args.seed))
+    return 0
+
+
+def cmd_list(args) -> int:
+    import envs
+    from irljax.methods import method_overrides
+    from irljax.suites import SUITES
+
+    print("environments:")
+    for k, v in envs.registered().items():
+        print(f"  {k:14s} {v}")
+    print("methods:", ", ".join(m for m in method_overrides() if m != "scratch"))
+    print("suites:")
+    for s in SUITES.values():
+        print(
+            f"  {s.name:12s} env={s.env} iterations={s.iterations} m={s.batch_episodes} "
+            f"learner={s.learner} methods={','.join(s.methods)}"
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="irljax", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser(
+        "bench", help="run suites (default: the navigation suite) and write tables/figures"
+    )
+    b.add_argument(
+        "--suites", default=DEFAULT_NAV, help=f"comma-separated suite names (default {DEFAULT_NAV})"
+    )
+    b.add_argument(
+        "--out", default="results/navigation", help="results root (one folder per suite)"
+    )
+    _add_sweep_options(b)
+    b.set_defaults(func=cmd_bench)
+
+    r = sub.add_parser("run", help="run or resume one suite (or one change of it)")
+    r.add_argument("suite", help="suite name (see `irljax list`)")
+    r.add_argument("--out", help="results folder (default results/<suite>)")
+    r.add_argument(
+        "--change", type=int, help="only this change index (same keys as in the full sweep)"
+    )
+    r.add_argument(
+        "--report-parent", action="store_true", help="write the report for the parent folder"
+    )
+    _add_sweep_options(r)
+    r.set_defaults(func=cmd_run)
+
+    rep = sub.add_parser("report", help="tables and figures from an existing results folder")
+    rep.add_argument("results", help="results root (holding <suite>/runs.csv) or one suite folder")
+    rep.add_argument("--out", help="where to write (default: the results folder)")
+    rep.set_defaults(func=cmd_report)
+
+    f = sub.add_parser("fig4", help="Fig. 4-style picture of sampled navigation environments")
+    f.add_argument("--out", default="results/fig4.png")
+    f.add_argument("--seed", type=int, default=0)
+    f.set_defaults(func=cmd_fig4)
+
+    ls = sub.add_parser("list", help="list environments, methods and suites")
+    ls.set_defaults(func=cmd_list)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from irljax.sweep import CheckpointError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, CheckpointError, FileNotFoundError) as e:
+        print(f"irljax: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""The shared training loop: learning, every method on every navigation type,
+determinism, vmap equivalence and no-retrace."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+from irljax import TrainConfig, make_adapt, make_method, make_pretrain, stack_methods
+from irljax.methods import METHODS
+from irljax.train import init_policy
+
+
+def test_reinforce_learns_navigation_type1():
+    """REINFORCE from scratch: the mean return of iterations 40-49 beats 0-4 by >= 10."""
+    cfg = TrainConfig(env="nav-I", iterations=50, batch_episodes=20)
+    env = envs.make("nav-I")
+    p = env.default_params().replace(goal=jnp.array([0.3, -0.35]))
+    _, met = jax.jit(make_pretrain(cfg))(jax.random.key(0), p, make_method("scratch"))
+    r = np.asarray(met.avg_return)
+    assert r[-10:].mean() - r[:5].mean() >= 10.0, r
+    assert bool(met.finite.all())
+
+
+@pytest.mark.parametrize("env_name", ["nav-I", "nav-II", "nav-III"])
+def test_every_method_runs_through_one_program(env_name):
+    cfg = TrainConfig(env=env_name, iterations=8, batch_episodes=4, horizon=30)
+    env = envs.make(env_name)
+    params = env.sample_params(jax.random.key(1))
+    theta = init_policy(cfg, jax.random.key(2))
+    names = [m for m in METHODS if m != "scratch"]
+    relaxed = ("proposed", "pr", "pr+iw")
+    meths = stack_methods(
+        [make_method(n, relaxed_episodes=8.0) if n in relaxed else make_method(n) for n in names]
+    )
+    adapt = jax.jit(jax.vmap(make_adapt(cfg), in_axes=(None, None, None, 0)))
+    _, met = adapt(jax.random.key(3), params, theta, meths)
+    assert met.avg_return.shape == (len(names), 8)
+    assert bool(met.finite.all())
+    beh = np.asarray(met.behaviour)
+    i = names.index("proposed")
+    # k = 8 episodes with m = 4: the first two iterations are relaxed to Uniform(A)
+    assert list(beh[i, :3]) == [1, 1, 0]
+    assert list(beh[names.index("proposed-ref"), :1]) == [2]  # fresh relaxed network
+    assert np.all(beh[names.index("pretrained")] == 0)
+    # methods are different programs only in numbers: their curves differ
+    assert len({tuple(np.round(np.asarray(r), 4)) for r in met.avg_return}) > len(names) // 2
+
+
+def test_prpg_reuse_and_psi_decay():
+    cfg = TrainConfig(env="nav-I", iterations=30, batch_episodes=4, horizon=20)
+    env = envs.make("nav-I")
+    p = env.default_params()
+    theta = init_policy(cfg, jax.random.key(0))
+    adapt = jax.jit(make_adapt(cfg))
+    _, met = adapt(jax.random.key(1), p, theta, make_method("prpg", reuse_decay=0.0))
+    beh = np.asarray(met.behaviour)
+    assert np.all(beh[1:] != 3)  # psi = 0 after the first iteration: never reuse again
+    _, met = adapt(jax.random.key(1), p, theta, make_method("prpg", reuse_decay=1.0))
+    beh = np.asarray(met.behaviour)
+    assert 0 < np.sum(beh == 3) < 30  # psi stays 1; the old policy is picked with p in (0, 1)
+
+
+def _small():
+    cfg = TrainConfig(env="nav-III", iterations=5, batch_episodes=4, horizon=20)
+    env = envs.make("nav-III")
+    return cfg, env, init_policy(cfg, jax.random.key(0))
+
+
+def test_determinism_and_vmap_equals_loop():
+    cfg, env, theta = _small()
+    params = env.sample_params(jax.random.key(5))
+    adapt = jax.jit(make_adapt(cfg))
+    m = make_method("proposed", relaxed_episodes=4.0)
+    a = adapt(jax.random.key(7), params, theta, m)
+    b = adapt(jax.random.key(7), params, theta, m)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_array_equal(x, y)
+    keys = jax.random.split(jax.random.key(9), 3)
+    batched = jax.jit(jax.vmap(make_adapt(cfg), in_axes=(0, None, None, None)))(
+        keys, params, theta, m
+    )
+    for i in range(3):
+        single = adapt(keys[i], params, theta, m)
+        np.testing.assert_allclose(
+            batched[1].avg_return[i], single[1].avg_return, rtol=1e-5, atol=1e-5
+        )
+
+
+def test_new_hyperparameters_and_env_params_do_not_retrace():
+    cfg, env, theta = _small()
+    traces = []
+    adapt_fn = make_adapt(cfg)
+
+    @jax.jit
+    def run(key, p, m):
+        traces.append(1)
+        return adapt_fn(key, p, theta, m)[1].avg_return
+
+    r1 = run(jax.random.key(0), env.sample_params(jax.random.key(1)), make_method("proposed"))
+    r2 = run(
+        jax.random.key(0),
+        env.sample_params(jax.random.key(2)),
+        make_method("rwr1", lr=0.05, u0=3.0),
+    )
+    r3 = run(jax.random.key(0), env.sample_params(jax.random.key(2)), make_method("prpg"))
+    assert len(traces) == 1
+    assert not np.allclose(r1, r2) and not np.allclose(r2, r3)
+
+
+def test_config_errors_are_clear():
+    with pytest.raises(ValueError, match="valid environments"):
+        TrainConfig(env="nav-X")
+    with pytest.raises(ValueError, match="batch_episodes"):
+        TrainConfig(batch_episodes=0)
+    with pytest.raises(ValueError, match="unknown learner"):
+        TrainConfig(learner="ppo")
+    with pytest.raises(ValueError, match="unknown config key"):
+        TrainConfig().replace(learning_rate=1.0)
