@@ -584,7 +584,8 @@ _TABLES = [
         "reacher",
         ABLATION_METHODS,
         ABLATION_LABELS,
-        "",
+        "The paper has no MuJoCo ablation; its None and PR+IW columns are Table IV's "
+        "Pretrained and Proposed.",
     ),
     (
         "ablation_locomotion",
@@ -592,7 +593,8 @@ _TABLES = [
         "locomotion",
         ABLATION_METHODS,
         ABLATION_LABELS,
-        "",
+        "The paper has no MuJoCo ablation; its None and PR+IW columns are Table V's "
+        "Pretrained and Proposed.",
     ),
 ]
 
@@ -661,7 +663,7 @@ def build_tables(
     out = {}
     for key, title, group, methods, labels, note in _TABLES:
         suites = GROUPS[group]
-        if not _has_any(cells, suites, methods):
+        if not _has_any(cells.index, suites, methods):
             continue
         parts = [f"## {title}", ""]
         rn = reduced_note(config, suites)
@@ -829,7 +831,9 @@ def plot_figure(
             handles.setdefault(labels.get(m, m), line)
         n = max(len(curves.get((s, m), [])) for m in methods)
         ax.set_title(f"{suites[s]} ({s}, {n} changes)", fontsize=10)
-        ax.set_xlabel("iteration" if x == "iteration" else "running time (s, single run)")
+        ax.set_xlabel(
+            "iteration" if x == "iteration" else "time (s) = iteration x single-run latency"
+        )
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("average return")
     fig.legend(

@@ -231,6 +231,11 @@ def check_or_write_manifest(out: pathlib.Path, manifest: dict) -> dict:
     return manifest
 
 
+def _broadcast(tree, n: int):
+    """Repeat every leaf along a new leading axis of size n (host side)."""
+    return jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (n,) + np.shape(x)), tree)
+
+
 def _take(tree, idx):
     """Index axis 0 of every leaf (host side)."""
     return jax.tree.map(lambda x: np.asarray(x)[idx], tree)
@@ -317,24 +322,28 @@ def run_suite(
         pretrain = make_adapt(pre_cfg)
         dummy = init_policy_shapes(cfg)
         c = suite.changes
-        pad = int(math.ceil(c / n_dev) * n_dev)
-        sel = np.arange(pad) % c
-        args = (
-            pretrain_keys(suite)[sel],
-            _take(prev, sel),
-            jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (pad,) + x.shape), dummy),
-            jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (pad,) + x.shape), scratch),
-        )
+        pre_chunk = min(chunk_size, int(math.ceil(c / n_dev) * n_dev))
         fn = sharded_vmap(pretrain, mesh)
         if progress:
             print(
                 f"[{suite.name}] pretraining {c} policies ({pre_cfg.iterations} iterations) ...",
                 flush=True,
             )
-        theta, met = fn(*put_sharded(args, mesh))
-        theta, met = to_host((theta, met))
-        theta_prev = jax.tree.map(lambda x: x[:c], theta)
-        pre_returns = np.asarray(met.avg_return)[:c]
+        thetas, rets = [], []
+        for lo in range(0, c, pre_chunk):
+            sel = np.arange(lo, lo + pre_chunk) % c  # pad the last chunk
+            args = (
+                pretrain_keys(suite)[sel],
+                _take(prev, sel),
+                _broadcast(dummy, pre_chunk),
+                _broadcast(scratch, pre_chunk),
+            )
+            theta, met = to_host(fn(*put_sharded(args, mesh)))
+            n = min(pre_chunk, c - lo)
+            thetas.append(jax.tree.map(lambda x, n=n: x[:n], theta))
+            rets.append(np.asarray(met.avg_return)[:n])
+        theta_prev = jax.tree.map(lambda *xs: np.concatenate(xs), *thetas)
+        pre_returns = np.concatenate(rets)
         save_tree(pre_path, {"params": theta_prev, "avg_return": pre_returns})
 
     # 2. adaptation, chunk by chunk
@@ -486,9 +495,28 @@ class _NoBar:
         pass
 
 
+class _PrintBar(_NoBar):
+    def __init__(self, total, name):
+        self.total, self.name, self.done, self.t0, self.post = total, name, 0, time.time(), ""
+
+    def update(self, n):
+        self.done += n
+        el = time.time() - self.t0
+        eta = el / self.done * (self.total - self.done)
+        print(
+            f"[{self.name}] chunk {self.done}/{self.total} {el:.0f}s elapsed, ETA {eta:.0f}s {self.post}",
+            flush=True,
+        )
+
+    def set_postfix_str(self, s):
+        self.post = s
+
+
 def _progress(total: int, name: str, enabled: bool):
     if not enabled or jax.process_index() != 0:
         return _NoBar()
-    from tqdm.auto import tqdm
-
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # progress is optional
+        return _PrintBar(total, name)
     return tqdm(total=total, desc=f"[{name}] chunks", unit="chunk")

@@ -1,0 +1,203 @@
+"""Report statistics and files on small synthetic results (no training)."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from irljax import report
+
+
+def make_runs(suite, scores, iterations=3, diverged=()):
+    """Tidy runs.csv rows where run (method, change, seed) returns a constant per
+    iteration, except that it alternates +-1 around it (mean over iterations unchanged
+    for an even count; for odd counts the last value is the constant)."""
+    rows = []
+    for (method, change, seed), value in scores.items():
+        bad = (method, change, seed) in diverged
+        for it in range(iterations):
+            wiggle = 0.0 if iterations % 2 and it == iterations - 1 else (-1.0) ** it
+            r = np.nan if bad and it == iterations - 1 else value + wiggle
+            rows.append(
+                dict(
+                    suite=suite,
+                    env=suite,
+                    method=method,
+                    change=change,
+                    seed=seed,
+                    iteration=it,
+                    avg_return=r,
+                    behaviour=0,
+                    finite=not (bad and it == iterations - 1),
+                    diverged_run=bad,
+                )
+            )
+    return pd.DataFrame(rows)
+
+
+def test_mean_se_hand_values():
+    m, s = report.mean_se([1.0, 2.0, 3.0, 4.0])
+    assert m == pytest.approx(2.5)
+    # std(ddof=1) = sqrt(5/3); / sqrt(4)
+    assert s == pytest.approx(math.sqrt(5.0 / 3.0) / 2.0)
+    assert report.mean_se([7.0]) == (7.0, 0.0)
+    m, s = report.mean_se([])
+    assert math.isnan(m) and math.isnan(s)
+
+
+def test_cell_mean_over_seeds_then_changes():
+    # change 0: seeds -10, -12 -> -11; change 1: seeds -20, -22 -> -21
+    scores = {
+        ("proposed", 0, 0): -10.0,
+        ("proposed", 0, 1): -12.0,
+        ("proposed", 1, 0): -20.0,
+        ("proposed", 1, 1): -22.0,
+    }
+    df = make_runs("nav-I", scores, iterations=4)
+    runs = report.run_scores(df)
+    assert runs["score"].tolist() == pytest.approx([-10, -12, -20, -22])
+    cell = report.cell_stats(df).loc[("nav-I", "proposed")]
+    assert cell["mean"] == pytest.approx(-16.0)
+    # s.e. of {-11, -21}: std(ddof=1) = sqrt(50), / sqrt(2) = 5
+    assert cell["se"] == pytest.approx(5.0)
+    assert cell["n_changes"] == 2 and cell["n_diverged"] == 0
+
+
+def test_diverged_runs_are_excluded_and_counted():
+    scores = {
+        ("iw", 0, 0): -10.0,
+        ("iw", 0, 1): -1000.0,  # diverged: must not pull the mean
+        ("iw", 1, 0): -20.0,
+        ("iw", 1, 1): -20.0,
+    }
+    df = make_runs("nav-I", scores, iterations=4, diverged={("iw", 0, 1)})
+    cell = report.cell_stats(df).loc[("nav-I", "iw")]
+    assert cell["mean"] == pytest.approx(-15.0)  # changes -10 and -20
+    assert cell["n_diverged"] == 1
+    text = report.format_cell(cell["mean"], cell["se"], int(cell["n_diverged"]))
+    assert text == "-15.00 +- 5.00 (1 diverged)"
+    curves = report.seed_mean_curves(df)[("nav-I", "iw")]
+    assert np.isfinite(curves).all() and curves.shape == (2, 4)
+    # a non-finite return without the flag also marks the run diverged
+    df2 = df.assign(diverged_run=False)
+    assert report.cell_stats(df2).loc[("nav-I", "iw"), "n_diverged"] == 1
+    # all runs diverged: no value, still counted
+    df3 = make_runs("nav-I", {("iw", 0, 0): -1.0}, iterations=2, diverged={("iw", 0, 0)})
+    c3 = report.cell_stats(df3).loc[("nav-I", "iw")]
+    assert report.format_cell(c3["mean"], c3["se"], int(c3["n_diverged"])) == "- (1 diverged)"
+
+
+def test_convergence_criterion():
+    # rises linearly from -10 to 0 over iterations 0..19, then flat: r[n] - r[n-10] < 1e-2
+    # first holds when r[n-10] is already 0, i.e. n - 10 = 19.
+    curve = np.concatenate([np.linspace(-10.0, 0.0, 20), np.zeros(30)])
+    assert report.convergence_iteration(curve) == 29
+    # a gain of exactly 0.1 per 10 iterations never meets the criterion -> J
+    never = np.arange(60) * 0.01
+    assert report.convergence_iteration(never) == 60
+    # already flat: the first admissible iteration
+    assert report.convergence_iteration(np.full(40, -5.0)) == 10
+    # too short to test
+    assert report.convergence_iteration(np.zeros(8)) == 8
+    curves = {("nav-I", "proposed"): np.stack([curve, never[:50]])}
+    conv = report.convergence_stats(curves).loc[("nav-I", "proposed")]
+    assert conv["iter_mean"] == pytest.approx((29 + 50) / 2)
+    assert conv["n_not_converged"] == 1
+
+
+def test_bootstrap_ci_contains_mean_and_shrinks():
+    rng = np.random.default_rng(0)
+    small = rng.normal(-20.0, 5.0, size=(5, 30))
+    large = rng.normal(-20.0, 5.0, size=(80, 30))
+    m_s, lo_s, hi_s = report.bootstrap_ci(small)
+    m_l, lo_l, hi_l = report.bootstrap_ci(large)
+    np.testing.assert_allclose(m_s, small.mean(0))
+    assert np.all(lo_s <= m_s) and np.all(m_s <= hi_s)
+    assert np.all(lo_l <= m_l) and np.all(m_l <= hi_l)
+    assert np.mean(hi_l - lo_l) < 0.5 * np.mean(hi_s - lo_s)
+    # fixed seed: reproducible
+    np.testing.assert_array_equal(report.bootstrap_ci(small)[1], lo_s)
+    # one change: no spread
+    m1, lo1, hi1 = report.bootstrap_ci(small[:1])
+    np.testing.assert_array_equal(lo1, m1)
+    np.testing.assert_array_equal(hi1, m1)
+
+
+def test_bold_marks_the_highest():
+    scores = {}
+    for m, v in [("random", -60.0), ("pretrained", -25.0), ("prpg", -62.0), ("proposed", -14.0)]:
+        for c in range(2):
+            scores[(m, c, 0)] = v + c
+    cells = report.cell_stats(make_runs("nav-I", scores, iterations=2))
+    table = report.score_table(cells, report.GROUPS["navigation"], report.MAIN_METHODS)
+    lines = {line.split(" | ")[0].strip("| "): line for line in table.splitlines()}
+    assert "**-13.50 +- 0.50**" in lines["Proposed"]
+    for other in ("Random", "Pretrained", "PRPG"):
+        assert "**" not in lines[other]
+    # the paper's number sits beside ours; absent suites are "-"
+    assert "-14.32 +- 0.43" in lines["Proposed"]
+    assert lines["Random"].count("| - |") == 2
+
+
+def test_load_results_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no runs.csv"):
+        report.load_results(tmp_path)
+    with pytest.raises(FileNotFoundError):
+        report.load_results(tmp_path / "missing")
+
+
+def _write_suite(root, suite, scores, iterations, changes, seeds):
+    d = root / suite
+    d.mkdir(parents=True)
+    make_runs(suite, scores, iterations).to_csv(d / "runs.csv", index=False)
+    summary = {
+        "suite": suite,
+        "runs": len(scores),
+        "wall_seconds": 1.0,
+        "env_steps_per_second": 1e6,
+        "diverged_runs": 0,
+        "seconds_per_iteration_single_run": 0.002,
+        "device_kind": "TestChip 9000",
+        "platform": "cpu",
+    }
+    (d / "summary.json").write_text(json.dumps(summary))
+
+
+def test_write_report_synthetic(tmp_path):
+    rng = np.random.default_rng(1)
+    base = {
+        "random": -60,
+        "pretrained": -25,
+        "prpg": -62,
+        "proposed": -14,
+        "rwr1": -30,
+        "pr": -20,
+        "iw": -18,
+    }
+    for suite in ("nav-I", "nav-II"):
+        scores = {
+            (m, c, s): v + rng.normal() for m, v in base.items() for c in range(3) for s in range(2)
+        }
+        _write_suite(tmp_path / "res", suite, scores, iterations=30, changes=3, seeds=2)
+    out = tmp_path / "out"
+    paths = report.write_report(tmp_path / "res", out)
+    assert paths["tables"] == out / "tables.md"
+    text = paths["tables"].read_text()
+    for name in ("fig5", "fig6", "fig7", "fig8"):
+        assert paths[name].is_file() and paths[name].stat().st_size > 1000
+        assert paths[name].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for absent in ("fig9", "fig10", "fig_variants"):
+        assert absent not in paths
+    assert not list(out.glob("*.tmp"))
+    assert "TestChip 9000" in text
+    assert "## Table I:" in text and "## Table II:" in text and "## Table III:" in text
+    assert "ablation" in text
+    assert "Table IV" not in text and "Table V" not in text
+    assert "Reduced configuration" in text and "3 changes x 2 seeds x 30 iterations" in text
+    cells = report.cell_stats(report.load_results(tmp_path / "res"))
+    c = cells.loc[("nav-I", "proposed")]
+    ours = report.format_cell(c["mean"], c["se"])
+    table1 = text.split("## Table I:")[1].split("## ")[0]
+    assert f"**{ours}**" in table1

@@ -1,0 +1,195 @@
+"""Sweep engine: resume after kill -9, sharded == unsharded, damaged/incompatible folders,
+CLI validation before compiling."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from irljax.suites import get_suite
+from irljax.sweep import CheckpointError, run_suite
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+SMALL = dict(
+    changes=2,
+    seeds=2,
+    iterations=6,
+    pretrain_iterations=6,
+    batch_episodes=4,
+    methods=("random", "pretrained", "proposed"),
+)
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env.setdefault("JAX_PLATFORMS", "cpu")
+    return env
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "nav-I"
+    suite = get_suite("nav-I", **SMALL)
+    res = run_suite(suite, out, chunk_size=4, progress=False, measure_latency=False)
+    return suite, out, res
+
+
+def test_outputs_and_tidy_results(small_run):
+    suite, out, res = small_run
+    assert res.avg_return.shape == (12, 6)
+    df = pd.read_csv(out / "runs.csv")
+    assert set(df.columns) >= {"suite", "method", "change", "seed", "iteration", "avg_return"}
+    assert len(df) == 12 * 6 and set(df.method) == set(SMALL["methods"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 12 and summary["diverged_runs"] == 0
+    # common random numbers: random and pretrained differ only by their start
+    a = df[(df.method == "random") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
+    b = df[(df.method == "pretrained") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
+    assert not np.allclose(a, b)
+
+
+def test_resume_recomputes_nothing(small_run):
+    suite, out, res = small_run
+    stamp = {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
+    res2 = run_suite(suite, out, progress=False, measure_latency=False)
+    np.testing.assert_array_equal(res.avg_return, res2.avg_return)
+    assert stamp == {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
+
+
+def test_incompatible_folder_is_an_error_and_untouched(small_run):
+    suite, out, _ = small_run
+    before = (out / "manifest.json").read_text()
+    other = get_suite("nav-I", **{**SMALL, "iterations": 7})
+    with pytest.raises(CheckpointError, match="different run"):
+        run_suite(other, out, progress=False, measure_latency=False)
+    assert (out / "manifest.json").read_text() == before
+
+
+def test_corrupt_chunk_is_a_clear_error(tmp_path):
+    suite = get_suite("nav-I", **{**SMALL, "changes": 1, "seeds": 1, "methods": ("pretrained",)})
+    out = tmp_path / "s"
+    run_suite(suite, out, chunk_size=1, progress=False, measure_latency=False)
+    files = [p for p in (out / "chunks" / "chunk_00000").rglob("*") if p.is_file()]
+    for p in files:
+        p.write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="damaged"):
+        run_suite(suite, out, progress=False, measure_latency=False)
+    assert all(p.read_bytes() == b"garbage" for p in files)  # nothing deleted or rewritten
+    assert (out / "runs.csv").exists()
+
+
+def test_killed_sweep_resumes_to_identical_results(tmp_path):
+    args = [
+        sys.executable,
+        "-m",
+        "irljax",
+        "run",
+        "nav-I",
+        "--changes",
+        "2",
+        "--seeds",
+        "2",
+        "--iterations",
+        "40",
+        "--pretrain-iterations",
+        "5",
+        "--batch-episodes",
+        "20",
+        "--methods",
+        "random,pretrained,proposed",
+        "--chunk-size",
+        "2",
+        "--no-latency",
+        "--quiet",
+    ]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(
+        args + ["--out", str(killed)],
+        env=_env(),
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    first = killed / "chunks" / "chunk_00000"
+    deadline = time.time() + 300
+    while not first.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert first.exists(), "the sweep did not save a chunk before it was killed"
+    done_before = {p.name for p in (killed / "chunks").iterdir() if p.name.startswith("chunk_")}
+    assert not (killed / "runs.csv").exists(), "the sweep finished before the kill; test is void"
+    stamp = first.stat().st_mtime_ns
+    subprocess.run(
+        args + ["--out", str(killed)], env=_env(), cwd=ROOT, check=True, capture_output=True
+    )
+    clean = tmp_path / "clean"
+    subprocess.run(
+        args + ["--out", str(clean)], env=_env(), cwd=ROOT, check=True, capture_output=True
+    )
+    assert first.stat().st_mtime_ns == stamp and len(done_before) >= 1
+    a = pd.read_csv(killed / "runs.csv")
+    b = pd.read_csv(clean / "runs.csv")
+    pd.testing.assert_frame_equal(a, b)
+
+
+SHARD_SCRIPT = r"""
+import json, sys, jax, numpy as np
+from irljax.suites import get_suite
+from irljax.sweep import run_suite
+assert len(jax.devices()) == 4, jax.devices()
+s = get_suite("nav-II", changes=2, seeds=2, iterations=4, pretrain_iterations=4, batch_episodes=4,
+              methods=("pretrained", "proposed", "prpg"))
+a = run_suite(s, sys.argv[1] + "/four", chunk_size=4, progress=False, measure_latency=False)
+# same per-device batch (1 run) on one device: the same program per device
+b = run_suite(s, sys.argv[1] + "/one", chunk_size=1, progress=False, measure_latency=False,
+              devices=jax.devices()[:1])
+print(json.dumps({"max_abs_diff": float(np.abs(a.avg_return - b.avg_return).max()),
+                  "devices": [a.summary["devices"], b.summary["devices"]]}))
+"""
+
+
+def test_sharded_over_4_cpu_devices_equals_unsharded(tmp_path):
+    env = _env()
+    env["XLA_FLAGS"] = "--xla_force_host_platform_device_count=4"
+    out = subprocess.run(
+        [sys.executable, "-c", SHARD_SCRIPT, str(tmp_path)],
+        env=env,
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["devices"] == [4, 1]
+    # bit-identical: each device runs the same per-device program on the same runs
+    assert res["max_abs_diff"] == 0.0
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["bench", "--methods", "random,foo"], "unknown method"),
+        (["bench", "--suites", "nav-IV"], "unknown suite"),
+        (["bench", "--set", "learning_rate=0.1"], "unknown method parameter"),
+        (["bench", "--config", "optimiser=sgd"], "unknown key"),
+        (["bench", "--config", "optimizer=rmsprop"], "unknown optimizer"),
+        (["run", "nav-I", "--change", "25"], "out of range"),
+    ],
+)
+def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys):
+    from irljax.cli import main
+
+    out = tmp_path / "never"
+    rc = main(argv + ["--out", str(out)])
+    assert rc == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
