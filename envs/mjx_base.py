@@ -6,11 +6,12 @@ inside the traced ``reset``/``step``, so ``jax.vmap`` over a batch of params run
 batch of different robots in one program. ``step`` does no Python-side work: the
 ``n_frames`` physics substeps are one ``lax.scan`` of ``mjx.step``.
 
-Solver options: MuJoCo's Newton solver with ``opt.iterations = 1`` and
-``opt.ls_iterations = 4`` by default (brax's assets ask for 4-8 iterations and up to
-50 line-search steps). Measured on an H100 for HalfCheetah: 0.39M env-steps/s with
-brax's defaults, 2.6M/s with 1/4. Override with the ``solver_iterations`` and
-``ls_iterations`` constructor arguments.
+Solver options: MuJoCo's Newton solver with few iterations, set per env class
+(``solver_iterations`` / ``ls_iterations``; brax's assets ask for 4-8 iterations and
+up to 50 line-search steps). Measured on an H100 for HalfCheetah: 0.39M env-steps/s
+with brax's defaults, 2.6M/s with 1/4. Reacher, Swimmer and Hopper use 1/4; HalfCheetah
+uses 2/4 because one iteration lets it pop (see :class:`envs.mjx_locomotion.HalfCheetah`).
+Override with the ``solver_iterations`` and ``ls_iterations`` constructor arguments.
 """
 
 from __future__ import annotations
@@ -55,28 +56,35 @@ def load_model(
 class MjxEnv(Environment):
     """Base class: one static ``mjx.Model`` plus a params -> model hook.
 
-    Subclasses set ``xml_file`` and ``n_frames`` and implement ``default_params``,
+    Subclasses set ``xml_file``, ``n_frames`` and the solver defaults and implement ``default_params``,
     ``sample_params``, ``reset``, ``step`` and ``model`` (params -> ``mjx.Model``).
 
     Args:
       name: registry id.
       horizon: episode length H (``done`` is true from step H on).
-      solver_iterations / ls_iterations: MuJoCo ``opt.iterations`` / ``opt.ls_iterations``.
+      solver_iterations / ls_iterations: MuJoCo ``opt.iterations`` / ``opt.ls_iterations``
+        (None: the class's defaults).
     """
 
     xml_file: str = ""
     n_frames: int = 1
+    solver_iterations: int = DEFAULT_SOLVER_ITERATIONS
+    ls_iterations: int = DEFAULT_LS_ITERATIONS
 
     def __init__(
         self,
         name: str,
         horizon: int = 100,
-        solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
-        ls_iterations: int = DEFAULT_LS_ITERATIONS,
+        solver_iterations: int | None = None,
+        ls_iterations: int | None = None,
     ):
         self.name = name
         self.horizon = int(horizon)
-        self.mj_model = load_model(self.xml_file, solver_iterations, ls_iterations)
+        if solver_iterations is not None:
+            self.solver_iterations = int(solver_iterations)
+        if ls_iterations is not None:
+            self.ls_iterations = int(ls_iterations)
+        self.mj_model = load_model(self.xml_file, self.solver_iterations, self.ls_iterations)
         # The JAX implementation is pinned: it is the one that runs on CPU and GPU alike
         # and the one whose Model fields ``replace`` can swap under vmap.
         self.sys: mjx.Model = mjx.put_model(self.mj_model, impl="jax")
@@ -107,9 +115,7 @@ class MjxEnv(Environment):
 
     def init_data(self, qpos: jax.Array, qvel: jax.Array) -> mjx.Data:
         """Fresh data at (qpos, qvel); derived quantities are recomputed by ``mjx.step``."""
-        return self._data0.replace(
-            qpos=qpos.astype(jnp.float32), qvel=qvel.astype(jnp.float32)
-        )
+        return self._data0.replace(qpos=qpos.astype(jnp.float32), qvel=qvel.astype(jnp.float32))
 
     def physics(self, model: mjx.Model, data: mjx.Data, ctrl: jax.Array) -> mjx.Data:
         """``n_frames`` MJX substeps with a held control."""

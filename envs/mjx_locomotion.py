@@ -15,9 +15,10 @@ Done only at ``t >= horizon`` (100): no early termination (see :class:`Hopper`).
 | hopper      | hopper.xml       | 0.002    | 4        | 0.008 | 11  | 3   |
 | halfcheetah | half_cheetah.xml | 0.01     | 5        | 0.05  | 17  | 6   |
 
-Frame skips are gym's (= brax's ``n_frames``). Solver (all three): Newton,
-``opt.iterations = 1``, ``opt.ls_iterations = 4`` (brax's assets: 4-8 iterations,
-up to 50 line-search steps; H100 HalfCheetah: 0.39M -> 2.6M env-steps/s).
+Frame skips are gym's (= brax's ``n_frames``). Solver: Newton with
+``opt.iterations / opt.ls_iterations`` = 1/4 for Swimmer and Hopper, 2/4 for
+HalfCheetah (brax's assets: 4-8 iterations, up to 50 line-search steps; H100
+HalfCheetah: 0.39M env-steps/s with brax's, 2.6M/s with 1/4).
 Integrator: Euler with implicit joint damping (MuJoCo's default; brax removed RK4).
 """
 
@@ -126,7 +127,8 @@ class Swimmer(VelocityEnv):
     Obs [8]: ``qpos[2:]`` (body angle, two joint angles), ``qvel`` (5). Action [2].
     Reset: ``qpos0 + U(-0.1, 0.1)``, ``qvel ~ U(-0.1, 0.1)`` (gym/brax).
     Frame skip 4 at timestep 0.01. Solver iterations 1 / ls_iterations 4 (only the two
-    joint limits are constraints; the swimmer has no contacts).
+    joint limits are constraints; the swimmer has no contacts): over 64 random-action
+    episodes the returns differ from a converged solver's (100/50) by 0.006 on average.
     """
 
     xml_file = "swimmer.xml"
@@ -148,7 +150,8 @@ class Hopper(VelocityEnv):
     Obs [11]: torso height (``1.25 + qpos[1]``, as brax/gym), ``qpos[2:]`` (pitch and 3
     joint angles), ``clip(qvel, -10, 10)`` (6). Action [3]. Reset: ``qpos0 + U(-0.005, 0.005)``,
     ``qvel ~ U(-0.005, 0.005)`` (gym/brax). Frame skip 4 at timestep 0.002. Solver iterations 1 /
-    ls_iterations 4.
+    ls_iterations 4: over 256 random-action episodes the 99th percentile of |v_x| is 2.30
+    m/s (converged solver, 100/50: 2.26), the largest joint-limit overshoot 0.10 rad (0.10).
     """
 
     xml_file = "hopper.xml"
@@ -185,12 +188,17 @@ class HalfCheetah(VelocityEnv):
     """Planar cheetah. Obs [17]: ``qpos[1:]`` (8), ``qvel`` (9). Action [6].
 
     Reset: ``qpos0 + U(-0.1, 0.1)``, ``qvel ~ 0.1 * N(0, 1)`` (gym/brax). Frame skip 5
-    at timestep 0.01. Solver iterations 1 / ls_iterations 4 (5 capsule-floor contacts
-    and the 6 joint limits).
+    at timestep 0.01. Solver: iterations 2 / ls_iterations 4 (5 capsule-floor contacts,
+    6 joint limits). With a single iteration the cheetah pops: over 256 random-action
+    episodes of 100 steps, 1.4% of steps had |v_x| > 3 m/s (max 18 m/s, joint limits
+    overshot by up to 1.4 rad), against none (max 2.97 m/s) with a converged solver
+    (100/50); 2/4 gives none (max 2.9 m/s) at about 1.5x the cost of 1/4 on CPU.
     """
 
     xml_file = "half_cheetah.xml"
     n_frames = 5
+    solver_iterations = 2
+    ls_iterations = 4
     _obs_size = 17
     reset_noise_scale = 0.1
 

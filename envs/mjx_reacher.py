@@ -178,6 +178,12 @@ class Reacher(MjxEnv):
             [jnp.cos(q[:2]), jnp.sin(q[:2]), q[2:4], data.qvel[:2], self.tip_to_target(data)]
         )
 
+    def reward_terms(
+        self, data: mjx.Data, action: jax.Array, params: ReacherParams
+    ) -> tuple[jax.Array, jax.Array]:
+        """(reward_dist, reward_ctrl) = (-|fingertip - target|, -ctrl_cost * |a|^2)."""
+        return -jnp.linalg.norm(self.tip_to_target(data)), -params.ctrl_cost * jnp.sum(action**2)
+
     def reset(self, key: jax.Array, params: ReacherParams) -> tuple[jax.Array, MjxState]:
         k_q, k_v = jax.random.split(key)
         qpos = jnp.concatenate(
@@ -203,10 +209,8 @@ class Reacher(MjxEnv):
         # mjx.step leaves xpos at the pre-integration qpos; refresh it for obs/reward.
         data = mjx.kinematics(model, data)
         obs = self.observe(data)
-        dist = jnp.linalg.norm(self.tip_to_target(data))
-        reward_dist = -dist
-        reward_ctrl = -params.ctrl_cost * jnp.sum(action**2)
+        reward_dist, reward_ctrl = self.reward_terms(data, action, params)
         t = state.t + 1
         done = t >= self.horizon
-        info = {"reward_dist": reward_dist, "reward_ctrl": reward_ctrl, "distance": dist}
+        info = {"reward_dist": reward_dist, "reward_ctrl": reward_ctrl, "distance": -reward_dist}
         return obs, MjxState(data=data, t=t), reward_dist + reward_ctrl, done, info

@@ -42,6 +42,7 @@ def rollout(
     use_uniform: jax.Array,
     num_episodes: int,
     horizon: int,
+    normalize_actions: bool = True,
 ) -> Batch:
     """Sample ``num_episodes`` episodes of length ``horizon``.
 
@@ -51,9 +52,23 @@ def rollout(
       net_params: parameters of the Gaussian behaviour network.
       use_uniform: bool scalar; if true actions are drawn from Uniform(action box)
         instead of the network (policy relaxation, paper eq. 9).
+      normalize_actions: the policy acts in [-1, 1]^A, mapped affinely onto the env's
+        action box (rllab's ``normalize`` wrapper, which the paper's benchmark [14]
+        and the public code use); the env clips as usual. ``Batch.actions`` holds
+        the policy-space actions.
     """
-    low = jnp.asarray(env.action_space.low)
-    high = jnp.asarray(env.action_space.high)
+    env_low = jnp.asarray(env.action_space.low)
+    env_high = jnp.asarray(env.action_space.high)
+    if normalize_actions:
+        low, high = -jnp.ones_like(env_low), jnp.ones_like(env_high)
+    else:
+        low, high = env_low, env_high
+
+    def to_env(a):
+        if not normalize_actions:
+            return a
+        return env_low + (a + 1.0) * 0.5 * (env_high - env_low)
+
     act_size = env.action_size
 
     def one_episode(key):
@@ -67,7 +82,9 @@ def rollout(
             gauss = mean + jnp.exp(log_std) * jax.random.normal(k_act, (act_size,))
             unif = jax.random.uniform(k_u, (act_size,), minval=low, maxval=high)
             action = jnp.where(use_uniform, unif, gauss)
-            next_obs, next_state, reward, done, _ = env.step(k_env, state, action, env_params)
+            next_obs, next_state, reward, done, _ = env.step(
+                k_env, state, to_env(action), env_params
+            )
             # Freeze the episode after it ends so later steps stay finite and masked.
             next_obs = jnp.where(alive, next_obs, obs)
             next_state = jax.tree.map(lambda n, o: jnp.where(alive, n, o), next_state, state)

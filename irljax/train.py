@@ -51,6 +51,8 @@ class TrainConfig:
       hidden: hidden layer sizes of the Gaussian MLP.
       init_log_std: initial log std of the policy (0 = std 1, as rllab / the public code).
       tanh_mean: bound the mean with tanh (public code) instead of a linear head.
+      normalize_actions: the policy acts in [-1, 1]^A mapped onto the env's action box
+        (rllab's ``normalize``, used by the paper's benchmark and the public code).
       learner: ``reinforce`` (optax step on the surrogate) or ``trpo``.
       optimizer: ``adam`` (default; rllab's VPG) or ``sgd`` (public code).
       cg_iters, ls_steps: TRPO's conjugate-gradient iterations and line-search halvings.
@@ -63,6 +65,7 @@ class TrainConfig:
     hidden: tuple[int, ...] = (100, 100)
     init_log_std: float = 0.0
     tanh_mean: bool = False
+    normalize_actions: bool = True
     learner: str = "reinforce"
     optimizer: str = "adam"
     cg_iters: int = 10
@@ -149,7 +152,11 @@ def make_adapt(config: TrainConfig):
     net = policy_network(config, env)
     apply_fn = net.apply
     opt = _base_optimizer(config)
-    log_uniform = -math.log(env.action_space.volume)
+    log_uniform = (
+        -env.action_size * math.log(2.0)
+        if config.normalize_actions
+        else -math.log(env.action_space.volume)
+    )
     if config.learner == "trpo":
         from irljax import trpo
 
@@ -175,7 +182,15 @@ def make_adapt(config: TrainConfig):
         )
         # 2. sample
         batch: Batch = rollout(
-            env, apply_fn, k_roll, env_params, beh_params, use_uniform, m, horizon
+            env,
+            apply_fn,
+            k_roll,
+            env_params,
+            beh_params,
+            use_uniform,
+            m,
+            horizon,
+            config.normalize_actions,
         )
         # 3. ratios and weights (no gradient)
         mean_b, log_std_b = apply_fn(beh_params, batch.obs)

@@ -181,9 +181,7 @@ def test_rejected_line_search_keeps_old_params():
         return 0.5 * x @ x + 1e6 * (x @ x) ** 2
 
     cfg = TRPOConfig(max_kl=1e-2, ls_steps=2)
-    new, info = jax.jit(
-        lambda p: trpo_step(p, lambda q: jnp.sum(q["x"]), kl_fn, cfg)  # noqa: B023
-    )(params)
+    new, info = jax.jit(lambda p: trpo_step(p, lambda q: jnp.sum(q["x"]), kl_fn, cfg))(params)
     assert not bool(info.accepted)
     np.testing.assert_array_equal(new["x"], params["x"])
     assert float(info.step_fraction) == 0.0
@@ -202,7 +200,7 @@ def test_zero_advantage_no_change_no_nan():
     new, info = jax.jit(lambda p: trpo_step(p, surrogate_fn, kl_fn))(params)
     assert _all_finite(new)
     assert _all_finite(info)
-    for a, b in zip(jax.tree_util.tree_leaves(new), jax.tree_util.tree_leaves(params)):
+    for a, b in zip(jax.tree_util.tree_leaves(new), jax.tree_util.tree_leaves(params), strict=True):
         np.testing.assert_array_equal(a, b)
     assert not bool(info.accepted)
     assert float(info.grad_norm) == 0.0

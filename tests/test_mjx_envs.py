@@ -1,0 +1,363 @@
+"""Contract and hand-checked physics/rewards of the MJX environments (CPU, small).
+
+Each MJX program costs ~10-15 s to compile on CPU, so the default tests compile one
+rollout (reset + 5 steps, vmapped over 2 params x 2 keys) per env and check everything
+they can on its outputs; the rest needs no physics. Longer rollouts are ``slow``.
+"""
+
+import functools
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+import envs
+from envs import mjx_locomotion, mjx_reacher
+from envs.mjx_base import ASSETS
+
+REACHERS = ["reacher-I", "reacher-II", "reacher-III"]
+LOCOMOTION = ["swimmer", "hopper", "halfcheetah"]
+MJX_ENVS = REACHERS + LOCOMOTION
+# (obs size, action size, frame skip, dt)
+SIZES = {
+    "reacher-I": (11, 2, 2, 0.02),
+    "reacher-II": (11, 2, 2, 0.02),
+    "reacher-III": (11, 2, 2, 0.02),
+    "swimmer": (8, 2, 4, 0.04),
+    "hopper": (11, 3, 4, 0.008),
+    "halfcheetah": (17, 6, 5, 0.05),
+}
+N_STEPS = 5
+
+
+@functools.cache
+def make(name: str):
+    return envs.make(name)
+
+
+def _stack(*trees):
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)
+
+
+def _two_params(name):
+    """Two clearly different environments of this type."""
+    env = make(name)
+    p = env.default_params()
+    if name in LOCOMOTION:
+        return p.replace(v_goal=jnp.float32(0.3)), p.replace(v_goal=jnp.float32(1.7))
+    pa, pb = p, p
+    if name in ("reacher-I", "reacher-III"):
+        pa = pa.replace(target=jnp.array([0.15, 0.05]))
+        pb = pb.replace(target=jnp.array([-0.05, -0.12]))
+    if name in ("reacher-II", "reacher-III"):
+        pa = pa.replace(
+            elbow_range=jnp.float32(3.0),
+            link0_radius=jnp.float32(0.01),
+            joint0_damping=jnp.float32(0.5),
+            joint0_armature=jnp.float32(0.5),
+        )
+        pb = pb.replace(
+            elbow_range=jnp.float32(1.5),
+            link0_radius=jnp.float32(0.005),
+            joint0_damping=jnp.float32(2.0),
+            joint0_armature=jnp.float32(2.0),
+        )
+    return pa, pb
+
+
+def _rollout_fn(env):
+    def rollout(params, key, actions):
+        obs0, state = env.reset(key, params)
+        x0 = state.data.qpos[0]
+
+        def body(state, a):
+            obs, state, r, done, info = env.step(key, state, a, params)
+            return state, (obs, r, done, info, state.data.qpos, state.t)
+
+        _, out = jax.lax.scan(body, state, actions)
+        return (obs0, x0, *out)
+
+    # params outer, keys inner: out[i, j] is params i with key j.
+    return jax.jit(jax.vmap(jax.vmap(rollout, (None, 0, None)), (0, None, None)))
+
+
+def test_registry_lists_mjx_envs_without_importing_mujoco():
+    code = (
+        "import sys, envs; reg = envs.registered(); "
+        f"assert all(n in reg for n in {MJX_ENVS!r}), reg; "
+        "assert 'mujoco' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("name", MJX_ENVS)
+def test_rollout_contract_and_params_change_the_episode(name):
+    env = make(name)
+    n_obs, n_act, n_frames, dt = SIZES[name]
+    assert env.name == name and env.horizon == 100
+    assert env.observation_space.shape == (n_obs,) and env.action_space.shape == (n_act,)
+    np.testing.assert_array_equal(env.action_space.low, -1.0)
+    np.testing.assert_array_equal(env.action_space.high, 1.0)
+    assert env.n_frames == n_frames and env.dt == pytest.approx(dt)
+
+    pa, pb = _two_params(name)
+    params = _stack(pa, pb)
+    assert env.check_params(params) == 1
+    keys = jax.random.split(jax.random.key(0), 2)
+    actions = jax.random.uniform(jax.random.key(1), (N_STEPS, n_act), minval=-1, maxval=1)
+    actions = actions.at[0, 0].set(1.5)  # out of range: clipped before physics and cost
+    f = _rollout_fn(env)
+    obs0, x0, obs, r, done, info, qpos, t = f(params, keys, actions)
+
+    assert obs0.shape == (2, 2, n_obs) and obs.shape == (2, 2, N_STEPS, n_obs)
+    assert r.shape == done.shape == (2, 2, N_STEPS)
+    assert obs.dtype == r.dtype == jnp.float32
+    for leaf in jax.tree_util.tree_leaves((obs0, obs, r, info, qpos)):
+        assert bool(jnp.all(jnp.isfinite(leaf)))
+    assert not bool(done.any())  # no early termination within the horizon
+    np.testing.assert_array_equal(t[0, 0], np.arange(1, N_STEPS + 1))
+    # Same params, different reset keys: different starts.
+    assert not np.allclose(obs0[0, 0], obs0[0, 1])
+
+    a = np.clip(np.asarray(actions), -1.0, 1.0)
+    ctrl = np.sum(a**2, -1)
+    if name in REACHERS:
+        # Same key and actions, different params: different observations; the arm moves
+        # differently exactly when the physics params differ.
+        assert not np.allclose(obs[0, 0], obs[1, 0], atol=1e-6)
+        arm_differs = not np.allclose(qpos[0, 0, :, :2], qpos[1, 0, :, :2], atol=1e-6)
+        assert arm_differs == (name != "reacher-I")
+        # Reward formula on the returned obs: obs[-3:] is fingertip - target.
+        cc = np.asarray(params.ctrl_cost)[:, None, None]
+        expect = -np.linalg.norm(obs[..., -3:], axis=-1) - cc * ctrl
+        np.testing.assert_allclose(r, expect, rtol=1e-5, atol=1e-6)
+        # The target stays where params put it.
+        np.testing.assert_allclose(
+            qpos[..., 2:4],
+            np.broadcast_to(params.target[:, None, None], qpos[..., 2:4].shape),
+            atol=1e-5,
+        )
+    else:
+        # v_goal changes only the reward: identical states, different rewards.
+        np.testing.assert_array_equal(qpos[0], qpos[1])
+        v = np.asarray(info["x_velocity"])
+        x = np.concatenate([np.asarray(x0)[..., None], np.asarray(info["x_position"])], -1)
+        np.testing.assert_allclose(v, np.diff(x, axis=-1) / dt, rtol=1e-4, atol=1e-4)
+        g = np.asarray(params.v_goal)[:, None, None]
+        np.testing.assert_allclose(r, -np.abs(v - g) - 0.05 * ctrl, rtol=1e-5, atol=1e-6)
+        # Same state, two goals: the reward difference is |v - g1| - |v - g0|.
+        np.testing.assert_allclose(
+            r[0] - r[1], np.abs(v[0] - g[1]) - np.abs(v[0] - g[0]), rtol=1e-5, atol=1e-5
+        )
+    # New params are traced arguments: no retrace.
+    f(_stack(pb, pa), keys, actions)
+    assert f._cache_size() == 1
+
+
+def test_reacher_observation_and_reward_on_known_state():
+    env = make("reacher-I")
+    p = env.default_params().replace(target=jnp.array([0.05, 0.1]), ctrl_cost=jnp.float32(0.1))
+    kin = jax.jit(mjx.kinematics)
+    for q0, tip in [(0.0, (0.21, 0.0)), (np.pi / 2, (0.0, 0.21))]:
+        qpos = jnp.array([q0, 0.0, 0.05, 0.1])
+        qvel = jnp.array([0.3, -0.2, 0.0, 0.0])
+        data = kin(env.model(p), env.init_data(qpos, qvel))
+        obs = env.observe(data)
+        d = np.array([tip[0] - 0.05, tip[1] - 0.1, 0.0])
+        expect = [np.cos(q0), 1.0, np.sin(q0), 0.0, 0.05, 0.1, 0.3, -0.2, *d]
+        np.testing.assert_allclose(obs, expect, atol=1e-6)
+        a = jnp.array([0.5, -1.0])
+        r_dist, r_ctrl = env.reward_terms(data, a, p)
+        np.testing.assert_allclose(r_dist, -np.linalg.norm(d), rtol=1e-6)
+        np.testing.assert_allclose(r_ctrl, -0.1 * 1.25, rtol=1e-6)
+
+
+def test_velocity_reward_formula():
+    p = mjx_locomotion.VelocityParams(v_goal=jnp.float32(1.2), ctrl_cost=jnp.float32(0.05))
+    a = jnp.array([0.5, -1.0, 0.2])
+    for v in (-0.3, 0.0, 1.2, 2.5):
+        r_vel, r_ctrl = mjx_locomotion.velocity_reward(jnp.float32(v), a, p)
+        np.testing.assert_allclose(r_vel, -abs(v - 1.2), rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(r_ctrl, -0.05 * (0.25 + 1.0 + 0.04), rtol=1e-6)
+
+
+def _compiled_reacher(radius, elbow, damping, armature) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "reacher.xml"))
+    spec.geom("link0").size[0] = radius
+    spec.joint("joint1").range = [-elbow, elbow]
+    j0 = spec.joint("joint0")
+    j0.damping[0] = damping
+    j0.armature = armature
+    return spec.compile()
+
+
+@pytest.mark.parametrize("radius", [0.005, 0.0075, 0.01])
+def test_reacher_type2_physics_match_mujoco_compiled_model(radius):
+    env = make("reacher-II")
+    p = env.default_params().replace(
+        link0_radius=jnp.float32(radius),
+        elbow_range=jnp.float32(1.7),
+        joint0_damping=jnp.float32(1.6),
+        joint0_armature=jnp.float32(0.7),
+    )
+    m = env.model(p)
+    ref = _compiled_reacher(radius, 1.7, 1.6, 0.7)
+    for field in (
+        "body_mass",
+        "body_inertia",
+        "body_subtreemass",
+        "body_ipos",
+        "body_iquat",
+        "geom_size",
+        "jnt_range",
+        "dof_damping",
+        "dof_armature",
+    ):
+        np.testing.assert_allclose(
+            np.asarray(getattr(m, field)), getattr(ref, field), rtol=2e-5, atol=1e-9, err_msg=field
+        )
+    assert ref.jnt_limited[ref.joint("joint1").id]
+
+
+def test_capsule_formula_is_mujocos():
+    for r in (0.004, 0.02):
+        spec = mujoco.MjSpec.from_file(str(ASSETS / "reacher.xml"))
+        spec.geom("link0").size[0] = r
+        ref = spec.compile()
+        b = ref.body("body0").id
+        mass, inertia = mjx_reacher.capsule_mass_inertia(jnp.float32(r), 0.05, 1000.0)
+        np.testing.assert_allclose(mass, ref.body_mass[b], rtol=1e-5)
+        np.testing.assert_allclose(inertia, ref.body_inertia[b], rtol=1e-5)
+
+
+def _samples(name, n=4000):
+    env = make(name)
+    return env, jax.jit(jax.vmap(env.sample_params))(jax.random.split(jax.random.key(3), n))
+
+
+@pytest.mark.parametrize("name", REACHERS)
+def test_reacher_sampler_ranges(name):
+    env, s = _samples(name)
+    d = env.default_params()
+    moves_target = name != "reacher-II"
+    moves_physics = name != "reacher-I"
+    rad = np.linalg.norm(np.asarray(s.target), axis=-1)
+    if moves_target:
+        assert rad.max() <= 0.2 + 1e-6
+        # Area-uniform on the disc: P(r < 0.1) = 1/4.
+        assert abs(np.mean(rad < 0.1) - 0.25) < 0.03
+        ang = np.arctan2(s.target[:, 1], s.target[:, 0])
+        assert abs(np.mean(ang > 0) - 0.5) < 0.04
+    else:
+        np.testing.assert_array_equal(s.target, np.broadcast_to(d.target, s.target.shape))
+    ranges = {
+        "elbow_range": mjx_reacher.ELBOW_RANGE,
+        "link0_radius": mjx_reacher.LINK0_RADIUS,
+        "joint0_damping": mjx_reacher.JOINT0_DAMPING,
+        "joint0_armature": mjx_reacher.JOINT0_ARMATURE,
+    }
+    assert mjx_reacher.ELBOW_RANGE == (1.5, 3.0) and mjx_reacher.LINK0_RADIUS == (0.005, 0.01)
+    for field, (lo, hi) in ranges.items():
+        x = np.asarray(getattr(s, field))
+        default = float(getattr(d, field))
+        assert lo <= default <= hi, field
+        if moves_physics:
+            assert x.min() >= lo and x.max() <= hi, field
+            width = hi - lo
+            assert x.min() < lo + 0.01 * width and x.max() > hi - 0.01 * width, field
+        else:
+            np.testing.assert_array_equal(x, default)
+    np.testing.assert_array_equal(s.ctrl_cost, np.float32(0.01))
+
+
+@pytest.mark.parametrize("name", LOCOMOTION)
+def test_velocity_goal_sampler_range(name):
+    _, s = _samples(name)
+    v = np.asarray(s.v_goal)
+    assert v.min() >= 0.0 and v.max() <= 2.0
+    assert v.min() < 0.01 and v.max() > 1.99 and abs(v.mean() - 1.0) < 0.05
+    np.testing.assert_array_equal(s.ctrl_cost, np.float32(0.05))
+
+
+@pytest.mark.parametrize("name", ["reacher-III", "hopper"])
+def test_unknown_param_shapes_raise(name):
+    env = make(name)
+    p = env.default_params()
+    bad = (
+        p.replace(target=jnp.zeros(3))
+        if name in REACHERS
+        else p.replace(v_goal=jnp.zeros(2))  # batch shape (2,) vs ctrl_cost's ()
+    )
+    with pytest.raises(envs.EnvParamsError):
+        env.check_params(bad)
+    with pytest.raises(envs.EnvParamsError):
+        env.check_params({"v_goal": 1.0})
+
+
+def test_solver_options_are_set():
+    for name in MJX_ENVS:
+        env = make(name)
+        expect = (2, 4) if name == "halfcheetah" else (1, 4)
+        assert (env.sys.opt.iterations, env.sys.opt.ls_iterations) == expect, name
+    env = envs.make("swimmer", solver_iterations=3, ls_iterations=7)
+    assert (env.sys.opt.iterations, env.sys.opt.ls_iterations) == (3, 7)
+
+
+# -- slow: full-horizon random rollouts --------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MJX_ENVS)
+def test_full_horizon_random_rollout_is_finite(name):
+    env = make(name)
+    batch = 16
+
+    def episode(key):
+        k_p, k_r, k_a = jax.random.split(key, 3)
+        params = env.sample_params(k_p)
+        obs, state = env.reset(k_r, params)
+
+        def body(state, k):
+            a = jax.random.uniform(k, (env.action_size,), minval=-1.0, maxval=1.0)
+            obs, state, r, done, info = env.step(k, state, a, params)
+            return state, (obs, r, done, state.data.qpos, state.data.qvel)
+
+        _, out = jax.lax.scan(body, state, jax.random.split(k_a, env.horizon))
+        return out
+
+    obs, r, done, qpos, qvel = jax.jit(jax.vmap(episode))(
+        jax.random.split(jax.random.key(0), batch)
+    )
+    for x in (obs, r, qpos, qvel):
+        assert bool(jnp.all(jnp.isfinite(x)))
+    assert not bool(done[:, :-1].any()) and bool(done[:, -1].all())
+    if name in LOCOMOTION:
+        # Mean speed of a random policy stays physical (no solver pops).
+        dt = env.dt
+        v = np.diff(np.concatenate([np.zeros((batch, 1)), np.asarray(qpos[..., 0])], 1), axis=1)
+        assert np.abs(v[:, 1:] / dt).max() < 6.0
+
+
+@pytest.mark.slow
+def test_hopper_optional_termination():
+    env = envs.make("hopper", terminate_when_unhealthy=True)
+    p = env.default_params()
+
+    def episode(key):
+        obs, state = env.reset(key, p)
+
+        def body(state, k):
+            a = jax.random.uniform(k, (env.action_size,), minval=-1.0, maxval=1.0)
+            _, state, _, done, info = env.step(k, state, a, p)
+            return state, (done, info["healthy"])
+
+        return jax.lax.scan(body, state, jax.random.split(key, env.horizon))[1]
+
+    done, healthy = jax.jit(jax.vmap(episode))(jax.random.split(jax.random.key(0), 8))
+    np.testing.assert_array_equal(done[:, :-1], ~healthy[:, :-1])
+    assert bool((~healthy).any())  # random torques of a 200-gear hopper make it fall
