@@ -45,12 +45,18 @@ def train_rate(name: str, runs: int, episodes: int, iterations: int) -> dict:
     jax.block_until_ready(adapt(keys, params, theta, method))
     run_s = time.perf_counter() - t0
     steps = runs * episodes * iterations * env.horizon
-    return {"train_compile_plus_run_s": compile_s, "train_run_s": run_s,
-            "train_env_steps_per_s": steps / run_s, "learner": cfg.learner}
+    return {
+        "train_compile_plus_run_s": compile_s,
+        "train_run_s": run_s,
+        "train_env_steps_per_s": steps / run_s,
+        "learner": cfg.learner,
+    }
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--envs", default="reacher-I,swimmer,hopper,halfcheetah")
     ap.add_argument("--runs", type=int, default=64)
     ap.add_argument("--episodes", type=int, default=50)
@@ -61,14 +67,26 @@ def main() -> None:
     for name in a.envs.split(","):
         raw = mjx_throughput.measure(name, a.runs * a.episodes, 100, 2, {})
         tr = train_rate(name, a.runs, a.episodes, a.iterations)
-        row = {"env": name, "batch_envs": a.runs * a.episodes, "raw_env_steps_per_s": raw["env_steps_per_s"], **tr}
+        row = {
+            "env": name,
+            "batch_envs": a.runs * a.episodes,
+            "raw_env_steps_per_s": raw["env_steps_per_s"],
+            **tr,
+        }
         row["overhead"] = row["raw_env_steps_per_s"] / row["train_env_steps_per_s"] - 1
         rows.append(row)
         print(json.dumps(row), flush=True)
     dev = jax.devices()[0]
     with open(a.out, "w") as f:
-        json.dump({"device": f"{dev.platform} {dev.device_kind}", "date": time.strftime("%Y-%m-%d"),
-                   "rows": rows}, f, indent=2)
+        json.dump(
+            {
+                "device": f"{dev.platform} {dev.device_kind}",
+                "date": time.strftime("%Y-%m-%d"),
+                "rows": rows,
+            },
+            f,
+            indent=2,
+        )
 
 
 if __name__ == "__main__":
