@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pathlib
 import platform
 import tempfile
 import time
@@ -24,7 +25,14 @@ import jax
 import numpy as np
 
 from irljax.suites import get_suite
-from irljax.sweep import adapt_keys, change_params, method_table, run_suite, train_config
+from irljax.sweep import (
+    adapt_keys,
+    change_params,
+    load_tree,
+    method_table,
+    run_suite,
+    train_config,
+)
 from irljax.train import make_adapt
 
 
@@ -35,11 +43,6 @@ def measure(suite, samples: int, chunk_size=None) -> dict:
             suite, f"{d}/{suite.name}", chunk_size=chunk_size, progress=False, measure_latency=False
         )
         sweep_wall = time.time() - t0
-        theta = None
-        import pathlib
-
-        from irljax.sweep import load_tree
-
         theta = load_tree(pathlib.Path(d) / suite.name / "pretrain", "pretrain")["params"]
     cfg = train_config(suite)
     methods, _ = method_table(suite)

@@ -421,8 +421,18 @@ def run_suite(
         "seconds_per_iteration_single_run": latency,
         "pretrain_final_return_mean": float(np.nanmean(pre_returns[:, -10:])),
     }
+    summary_path = out / f"summary{tag}.json"
+    if steps_done == 0 and summary_path.exists():
+        # Fully resumed: keep the timings of the session that computed the runs.
+        try:
+            old = json.loads(summary_path.read_text())
+            for k in ("wall_seconds", "compute_seconds_this_session", "env_steps_per_second"):
+                summary[k] = old.get(k, summary[k])
+            summary["resumed_without_compute"] = True
+        except json.JSONDecodeError:
+            pass
     if jax.process_index() == 0:
-        (out / f"summary{tag}.json").write_text(json.dumps(summary, indent=2))
+        summary_path.write_text(json.dumps(summary, indent=2))
         write_tidy(out / f"runs{tag}.csv", suite, index, gathered)
     if progress:
         print(
