@@ -676,9 +676,52 @@ def build_tables(
             out["table2"] = _table2(df, summaries, curves, config)
     if "table2" in out and out["table2"] is None:
         del out["table2"]
+    for group, suites in GROUPS.items():
+        final = final_table(df, suites)
+        if final:
+            out[f"final_{group}"] = final
     # keep the paper's order: Table II right after Table I
     order = ["table1", "table2"] + [k for k in out if k not in ("table1", "table2")]
     return {k: out[k] for k in order if k in out}
+
+
+def final_table(df: pd.DataFrame, suites: dict[str, str], last: int = 10) -> str | None:
+    """Not in the paper: the mean return of the LAST ``last`` iterations (where each
+    method ends up), every method present, mean +- s.e. over changes."""
+    suites = {s: c for s, c in suites.items() if s in set(df["suite"])}
+    if not suites:
+        return None
+    j = df.groupby("suite")["iteration"].transform("max")
+    cells = cell_stats(df[df["iteration"] > j - last])
+    methods = [m for m in METHOD_LABELS if any((s, m) in cells.index for s in suites)]
+    methods += sorted({m for s, m in cells.index if s in suites} - set(methods))
+    best = {
+        s: _best({m: cells.loc[(s, m)]["mean"] if (s, m) in cells.index else None for m in methods})
+        for s in suites
+    }
+    rows = []
+    for m in methods:
+        row = [METHOD_LABELS.get(m, m)]
+        for s in suites:
+            if (s, m) not in cells.index:
+                row.append("-")
+                continue
+            c = cells.loc[(s, m)]
+            text = format_cell(c["mean"], c["se"], int(c["n_diverged"]))
+            row.append(f"**{text}**" if m in best[s] else text)
+        rows.append(row)
+    title = ", ".join(suites.values())
+    return "\n".join(
+        [
+            f"## Final performance (not in the paper): mean return of the last {last} iterations, {title}",
+            "",
+            markdown_table(["Method", *suites.values()], rows),
+            "",
+            "Mean over seeds per change of the last iterations' average return, then mean +- "
+            "s.e. over changes; shows where each method ends up, which the paper's "
+            "all-iteration average mixes with how fast it gets there.",
+        ]
+    )
 
 
 def _score_note(extra: str) -> str:

@@ -201,3 +201,33 @@ def test_write_report_synthetic(tmp_path):
     ours = report.format_cell(c["mean"], c["se"])
     table1 = text.split("## Table I:")[1].split("## ")[0]
     assert f"**{ours}**" in table1
+
+
+def test_final_table_uses_only_the_last_iterations():
+    # method A: -100 for 15 iterations then -1 for the last 10; B: -10 throughout
+    rows = []
+    for method, curve in {
+        "pretrained": [-100.0] * 15 + [-1.0] * 10,
+        "random": [-10.0] * 25,
+    }.items():
+        for change in range(2):
+            for it, r in enumerate(curve):
+                rows.append(
+                    dict(
+                        suite="nav-I",
+                        env="nav-I",
+                        method=method,
+                        change=change,
+                        seed=0,
+                        iteration=it,
+                        avg_return=r,
+                        behaviour=0,
+                        finite=True,
+                        diverged_run=False,
+                    )
+                )
+    df = pd.DataFrame(rows)
+    text = report.final_table(df, report.GROUPS["navigation"])
+    assert "| **-1.00 +- 0.00** |" in text  # pretrained ends best
+    assert "-10.00 +- 0.00" in text
+    assert report.final_table(df, report.GROUPS["reacher"]) is None
