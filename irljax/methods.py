@@ -22,7 +22,7 @@ from flax import struct
 
 # -- kinds (traced ints) ----------------------------------------------------
 RELAX_UNIFORM, RELAX_NETWORK = 0, 1
-RATIO_TRUNCATED, RATIO_REFERENCE = 0, 1
+RATIO_TRUNCATED, RATIO_REFERENCE, RATIO_SELF_NORMALIZED = 0, 1, 2
 WEIGHT_NONE, WEIGHT_IW, WEIGHT_IW_REFERENCE, WEIGHT_RWR1, WEIGHT_RWR2, WEIGHT_RWR3 = range(6)
 
 
@@ -38,7 +38,8 @@ class MethodParams:
         a freshly initialised Gaussian MLP).
       ratio_kind: RATIO_TRUNCATED (paper eq. 11 in log space, truncated at
         ``ratio_clip``) or RATIO_REFERENCE (public code: smoothed, per-step batch
-        standardised, shifted to min 0).
+        standardised, shifted to min 0) or RATIO_SELF_NORMALIZED (not in the paper:
+        per-decision weighted importance sampling, bounded by m).
       ratio_clip: upper bound on the per-decision product (inf = unbiased).
       ratio_smooth: epsilon of the reference ratio.
       weight_kind: WEIGHT_NONE, WEIGHT_IW (eq. 12), WEIGHT_IW_REFERENCE, WEIGHT_RWR1/2/3.
@@ -153,6 +154,9 @@ def method_overrides(suite_kind: str = "navigation") -> dict[str, dict]:
             baseline=0.0,
         ),
         "iw-ref": dict(weight_kind=WEIGHT_IW_REFERENCE, gamma=0.95, baseline=0.0),
+        # Beyond the paper: relaxation corrected by self-normalised per-decision ratios.
+        "proposed-sn": dict(**_proposed(k), ratio_kind=RATIO_SELF_NORMALIZED),
+        "pr-sn": dict(relaxed_episodes=k, ratio_kind=RATIO_SELF_NORMALIZED),
     }
 
 
@@ -204,6 +208,10 @@ def per_decision_ratio(
     it is the unbiased ordinary per-decision estimator. ``RATIO_REFERENCE``
     reproduces the public code: ``c_t = c_{t-1} (p_t + eps) / (q_t + eps)``, then
     standardised across the batch and shifted to min 0 at every step.
+    ``RATIO_SELF_NORMALIZED`` (an option beyond the paper) is per-decision weighted
+    importance sampling: the cumulative ratios are normalised across the m episodes at
+    every step (mean 1, bounded by m; consistent, not unbiased), so relaxed episodes keep
+    a usable weight even when pi_theta is far from uniform.
 
     Args:
       logp_target, logp_behaviour, mask: [m, T].
@@ -225,7 +233,14 @@ def per_decision_ratio(
 
     xs = (logp_target.T, logp_behaviour.T, mask.T)
     _, ref = jax.lax.scan(ref_step, jnp.ones(logp_target.shape[0]), xs)
-    ratio = jnp.where(method.ratio_kind == RATIO_REFERENCE, ref.T, truncated)
+    # Self-normalised: c_{i,t} = m * softmax_i(sum_{t'<=t} log rho_{i,t'}) over episodes.
+    cum = jnp.cumsum(lr, axis=-1)
+    sn = logp_target.shape[0] * jax.nn.softmax(cum, axis=0)
+    ratio = jnp.select(
+        [method.ratio_kind == RATIO_REFERENCE, method.ratio_kind == RATIO_SELF_NORMALIZED],
+        [ref.T, sn],
+        truncated,
+    )
     return jax.lax.stop_gradient(ratio)
 
 

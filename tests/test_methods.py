@@ -114,3 +114,13 @@ def test_unknown_method_and_key_errors():
         M.make_method("proposed", learning_rate=0.1)
     with pytest.raises(ValueError, match="suite kind"):
         M.make_method("proposed", suite_kind="atari")
+
+
+def test_self_normalized_ratios_mean_one_and_bounded():
+    lp = jax.random.normal(jax.random.key(0), (5, 7)) * 3.0
+    r = M.per_decision_ratio(lp, jnp.zeros((5, 7)), jnp.ones((5, 7)), M.make_method("pr-sn"))
+    np.testing.assert_allclose(np.asarray(r).mean(0), 1.0, rtol=1e-5)
+    assert float(r.max()) <= 5.0 + 1e-5 and float(r.min()) >= 0.0
+    # proportional to the ordinary cumulative ratios at each step
+    plain = np.exp(np.cumsum(np.asarray(lp), axis=1))
+    np.testing.assert_allclose(np.asarray(r)[:, 3], 5 * plain[:, 3] / plain[:, 3].sum(), rtol=1e-4)
