@@ -6,13 +6,15 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 BENCH_ARGS ?=
+# Extra pip requirements, e.g. EXTRA_PIP='jax[cuda12]' for an NVIDIA GPU.
+EXTRA_PIP ?=
 
 .PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -e '.[dev]' $(EXTRA_PIP)
 	@touch $(STAMP)
 
 venv: $(STAMP)
