@@ -29,6 +29,8 @@ def _kv(text: str) -> tuple[str, str]:
 
 
 def _literal(v: str):
+    if v.lower() in ("true", "false"):
+        return v.lower() == "true"
     try:
         return ast.literal_eval(v)
     except (ValueError, SyntaxError):
@@ -171,8 +173,9 @@ def cmd_bench(args) -> int:
     names = [n.strip() for n in args.suites.split(",") if n.strip()]
     suites = [_suite_from_args(n, args) for n in names]
     method_ov, config_ov = _overrides(args)
-    _validate(suites, method_ov, config_ov)
+    # before anything touches a JAX backend
     _maybe_distributed(args)
+    _validate(suites, method_ov, config_ov)
     root = pathlib.Path(args.out)
     for s in suites:
         run_suite(
@@ -196,8 +199,9 @@ def cmd_run(args) -> int:
 
     suite = _suite_from_args(args.suite, args)
     method_ov, config_ov = _overrides(args)
-    _validate([suite], method_ov, config_ov)
+    # before anything touches a JAX backend
     _maybe_distributed(args)
+    _validate([suite], method_ov, config_ov)
     out = pathlib.Path(args.out or f"results/{suite.name}")
     changes = None if args.change is None else [args.change]
     run_suite(

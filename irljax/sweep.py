@@ -65,7 +65,13 @@ def method_table(suite: Suite, method_overrides: dict[str, float] | None = None)
     """Stacked MethodParams [len(methods)] (+ the pretraining method)."""
     ov = method_overrides or {}
     ms = [M.make_method(n, suite.suite_kind, **ov) for n in suite.methods]
-    return M.stack_methods(ms), M.make_method("scratch", suite.suite_kind, **ov)
+    # Pretraining follows the protocol (plain learner from scratch): only the base
+    # learner's numbers carry over, never adaptation mechanisms.
+    learner_ov = {k: v for k, v in ov.items() if k in LEARNER_FIELDS}
+    return M.stack_methods(ms), M.make_method("scratch", suite.suite_kind, **learner_ov)
+
+
+LEARNER_FIELDS = ("lr", "gamma", "baseline", "max_kl", "cg_damping")
 
 
 def code_version() -> str:
@@ -172,10 +178,19 @@ def _checkpointer():
 
 
 def save_tree(path: pathlib.Path, tree) -> None:
-    """Atomic save (orbax writes a temporary folder and renames it when complete)."""
-    if jax.process_index() != 0:
-        return
+    """Atomic save (orbax writes a temporary folder and renames it when complete).
+    Called on every process: orbax's save is collective and writes from the primary."""
     _checkpointer().save(path.resolve(), tree)
+
+
+def exists(path: pathlib.Path) -> bool:
+    """``path.exists()`` as seen by process 0, the same answer on every process."""
+    found = path.exists()
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        found = bool(multihost_utils.broadcast_one_to_all(np.int32(found)))
+    return found
 
 
 def load_tree(path: pathlib.Path, what: str):
@@ -288,6 +303,8 @@ def run_suite(
     if chunk_size is not None and (not isinstance(chunk_size, int) or chunk_size < 1):
         raise ValueError(f"chunk size must be a positive integer, got {chunk_size!r}")
     if changes_subset is not None:
+        if not changes_subset:
+            raise ValueError("changes_subset is empty; give at least one change index")
         bad = [c for c in changes_subset if not 0 <= c < suite.changes]
         if bad:
             raise ValueError(f"change index {bad} out of range 0..{suite.changes - 1}")
@@ -300,7 +317,6 @@ def run_suite(
             chunk_size = None
     if chunk_size is None:
         chunk_size = auto_chunk_size(suite, n_dev, platform)
-    chunk_size = int(math.ceil(chunk_size / n_dev) * n_dev)
     manifest = check_or_write_manifest(out, manifest_for(suite, cfg, method_overrides, chunk_size))
     if int(manifest["chunk_size"]) != chunk_size:
         raise CheckpointError(
@@ -308,13 +324,16 @@ def run_suite(
             "resume with the same chunk size (or omit the option)"
         )
 
+    # The compiled batch is the chunk padded to a multiple of the device count, so a
+    # folder can be resumed on another number of devices.
+    batch = int(math.ceil(chunk_size / n_dev) * n_dev)
     t_start = time.time()
     prev, new = change_params(suite)
     adapt = make_adapt(cfg)
 
     # 1. pretraining, one program over all changes
     pre_path = out / "pretrain"
-    if pre_path.exists():
+    if exists(pre_path):
         pre = load_tree(pre_path, "pretrained policies")
         theta_prev = pre["params"]
         pre_returns = np.asarray(pre["avg_return"])
@@ -322,7 +341,7 @@ def run_suite(
         pretrain = make_adapt(pre_cfg)
         dummy = init_policy_shapes(cfg)
         c = suite.changes
-        pre_chunk = min(chunk_size, int(math.ceil(c / n_dev) * n_dev))
+        pre_chunk = min(batch, int(math.ceil(c / n_dev) * n_dev))
         fn = sharded_vmap(pretrain, mesh)
         if progress:
             print(
@@ -363,14 +382,14 @@ def run_suite(
     for i in range(n_chunks):
         path = chunk_dir / f"chunk_{i:05d}"
         lo, hi = i * chunk_size, min((i + 1) * chunk_size, n_runs)
-        if path.exists():
+        if exists(path):
             res = load_tree(path, f"chunk {i}")
             if np.asarray(res["avg_return"]).shape != (hi - lo, cfg.iterations):
                 raise CheckpointError(
                     f"chunk {i} at {path} has the wrong shape; the folder is damaged"
                 )
         else:
-            sel = np.arange(lo, lo + chunk_size) % n_runs  # pad the last chunk
+            sel = np.arange(lo, lo + batch) % n_runs  # pad to the compiled batch
             ci = index["change"][sel]
             args = (
                 keys[sel],
@@ -383,7 +402,7 @@ def run_suite(
             met = to_host(met)
             t_compute += time.time() - t0
             steps_done += (
-                chunk_size
+                (hi - lo)
                 * cfg.iterations
                 * cfg.batch_episodes
                 * (cfg.horizon or envs_lib.make(cfg.env).horizon)

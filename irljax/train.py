@@ -84,6 +84,15 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
             raise ValueError(f"horizon must be a positive integer or None, got {self.horizon!r}")
+        for name in ("tanh_mean", "normalize_actions"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if isinstance(self.init_log_std, bool) or not isinstance(self.init_log_std, int | float):
+            raise ValueError(f"init_log_std must be a number, got {self.init_log_std!r}")
+        if not isinstance(self.hidden, tuple | list):
+            raise ValueError(
+                f"hidden must be a tuple of layer sizes, e.g. (100, 100), got {self.hidden!r}"
+            )
         if not self.hidden or any((not isinstance(h, int)) or h < 1 for h in self.hidden):
             raise ValueError(f"hidden must be positive integers, got {self.hidden!r}")
         envs_lib.make(self.env)  # unknown env -> clear error listing the valid ones

@@ -183,6 +183,8 @@ def test_sharded_over_4_cpu_devices_equals_unsharded(tmp_path):
         (["bench", "--config", "optimiser=sgd"], "unknown key"),
         (["bench", "--config", "optimizer=rmsprop"], "unknown optimizer"),
         (["run", "nav-I", "--change", "25"], "out of range"),
+        (["bench", "--config", "hidden=64"], "hidden must be"),
+        (["bench", "--config", "tanh_mean=maybe"], "tanh_mean must be"),
     ],
 )
 def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys):
@@ -193,3 +195,23 @@ def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys)
     assert rc == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_pretraining_keeps_only_learner_overrides():
+    from irljax.sweep import method_table
+
+    suite = get_suite("nav-I", **SMALL)
+    methods, scratch = method_table(
+        suite, {"relaxed_episodes": 50.0, "lr": 0.02, "reuse_prob": 1.0}
+    )
+    assert float(scratch.relaxed_episodes) == 0.0 and float(scratch.reuse_prob) == 0.0
+    assert float(scratch.init_from_pretrained) == 0.0
+    np.testing.assert_allclose(float(scratch.lr), 0.02)
+    np.testing.assert_allclose(np.asarray(methods.relaxed_episodes), 50.0)
+
+
+def test_config_booleans_parse():
+    from irljax.cli import _literal
+
+    assert _literal("false") is False and _literal("True") is True
+    assert _literal("(64, 64)") == (64, 64)
