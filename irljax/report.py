@@ -177,9 +177,19 @@ def _colour(method: str) -> str:
 
 
 # -- loading --------------------------------------------------------------------------
+def _run_files(d: pathlib.Path) -> list[pathlib.Path]:
+    """The full ``runs.csv`` of a suite folder, else its per-change partial files
+    (``runs_changes_*.csv`` from ``irljax run --change I``)."""
+    if (d / "runs.csv").is_file():
+        return [d / "runs.csv"]
+    return sorted(p for p in d.glob("runs_changes_*.csv") if p.is_file())
+
+
 def _results_dirs(root: pathlib.Path) -> list[pathlib.Path]:
-    dirs = [root] if (root / "runs.csv").is_file() else []
-    dirs += sorted(p.parent for p in root.glob("*/runs.csv") if p.is_file())
+    dirs = [root] if _run_files(root) else []
+    dirs += (
+        sorted(p for p in root.iterdir() if p.is_dir() and _run_files(p)) if root.is_dir() else []
+    )
     return dirs
 
 
@@ -199,11 +209,14 @@ def load_results(root: str | os.PathLike) -> pd.DataFrame:
             "run a sweep first, or point at the folder that holds the suite folders"
         )
     frames, seen = [], {}
+    keys = ["suite", "method", "change", "seed", "iteration"]
     for d in dirs:
-        df = pd.read_csv(d / "runs.csv")
-        missing = {"suite", "method", "change", "seed", "iteration", "avg_return"} - set(df)
-        if missing:
-            raise ValueError(f"{d / 'runs.csv'} lacks column(s) {sorted(missing)}")
+        parts = [pd.read_csv(f) for f in _run_files(d)]
+        for f, part in zip(_run_files(d), parts, strict=True):
+            missing = {*keys, "avg_return"} - set(part)
+            if missing:
+                raise ValueError(f"{f} lacks column(s) {sorted(missing)}")
+        df = pd.concat(parts, ignore_index=True).drop_duplicates(subset=keys)
         for s in df["suite"].unique():
             if s in seen:
                 raise ValueError(
@@ -224,8 +237,9 @@ def load_summaries(root: str | os.PathLike) -> dict[str, dict]:
     """``summary.json`` of every suite folder under ``root``, keyed by suite name."""
     out = {}
     for d in _results_dirs(pathlib.Path(root)):
-        p = d / "summary.json"
-        if p.is_file():
+        candidates = [d / "summary.json", *sorted(d.glob("summary_changes_*.json"))]
+        p = next((c for c in candidates if c.is_file()), None)
+        if p is not None:
             try:
                 s = json.loads(p.read_text())
             except json.JSONDecodeError:

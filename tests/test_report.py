@@ -231,3 +231,14 @@ def test_final_table_uses_only_the_last_iterations():
     assert "| **-1.00 +- 0.00** |" in text  # pretrained ends best
     assert "-10.00 +- 0.00" in text
     assert report.final_table(df, report.GROUPS["reacher"]) is None
+
+
+def test_partial_change_files_are_loaded(tmp_path):
+    d = tmp_path / "nav-I"
+    d.mkdir()
+    for c in (0, 1):
+        make_runs("nav-I", {("pretrained", c, 0): -5.0 - c}).to_csv(
+            d / f"runs_changes_{c}.csv", index=False
+        )
+    df = report.load_results(tmp_path)
+    assert sorted(df["change"].unique()) == [0, 1] and len(df) == 6
