@@ -214,10 +214,9 @@ def cmd_run(args) -> int:
         progress=not args.quiet,
         measure_latency=not args.no_latency,
     )
-    if changes is None:
-        from irljax.report import write_report
+    from irljax.report import write_report
 
-        write_report(out.parent if args.report_parent else out)
+    write_report(out.parent if args.report_parent else out)
     print(f"results in {out}")
     return 0
 
