@@ -33,7 +33,15 @@ from flax import struct
 import envs as envs_lib
 from irljax import methods as M
 from irljax.policy import GaussianMLP, gaussian_kl, gaussian_logp
-from irljax.rollout import Batch, discounted_reward_to_go, rollout
+from irljax.rollout import (
+    CURRENT,
+    RELAXED_NET,
+    REUSED,
+    UNIFORM,
+    Batch,
+    discounted_reward_to_go,
+    rollout,
+)
 
 LEARNERS = ("reinforce", "trpo")
 OPTIMIZERS = ("adam", "sgd")
@@ -170,7 +178,8 @@ def make_adapt(config: TrainConfig):
         from irljax import trpo
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):
-        key, k_beh, k_reuse, k_roll = jax.random.split(ls.key, 4)
+        # (4 keys: one is spare; kept so recorded results stay reproducible)
+        key, _, k_reuse, k_roll = jax.random.split(ls.key, 4)
         # 1. behaviour policy
         relax = ls.episodes_seen < method.relaxed_episodes
         p_old = M.reuse_probability(ls.scores, method.reuse_temperature)
@@ -180,9 +189,9 @@ def make_adapt(config: TrainConfig):
         use_uniform = relax & (method.relax_kind == M.RELAX_UNIFORM)
         use_relaxed_net = relax & (method.relax_kind == M.RELAX_NETWORK)
         use_old = use_old & ~relax
-        behaviour = jnp.select([use_uniform, use_relaxed_net, use_old], [1, 2, 3], 0).astype(
-            jnp.int32
-        )
+        behaviour = jnp.select(
+            [use_uniform, use_relaxed_net, use_old], [UNIFORM, RELAXED_NET, REUSED], CURRENT
+        ).astype(jnp.int32)
         beh_params = jax.tree.map(
             lambda cur, rel, old: jnp.where(use_relaxed_net, rel, jnp.where(use_old, old, cur)),
             ls.params,
@@ -208,7 +217,7 @@ def make_adapt(config: TrainConfig):
         )
         mean_old, log_std_old = apply_fn(ls.params, batch.obs)
         logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
-        on_policy = behaviour == 0
+        on_policy = behaviour == CURRENT
         ratio = jnp.where(
             on_policy, 1.0, M.per_decision_ratio(logp_old, logp_beh, batch.mask, method)
         )
