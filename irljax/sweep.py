@@ -327,6 +327,7 @@ def run_suite(
     # The compiled batch is the chunk padded to a multiple of the device count, so a
     # folder can be resumed on another number of devices.
     batch = int(math.ceil(chunk_size / n_dev) * n_dev)
+    horizon = cfg.horizon or envs_lib.make(cfg.env).horizon
     t_start = time.time()
     prev, new = change_params(suite)
     adapt = make_adapt(cfg)
@@ -401,12 +402,7 @@ def run_suite(
             _, met = fn(*put_sharded(args, mesh))
             met = to_host(met)
             t_compute += time.time() - t0
-            steps_done += (
-                (hi - lo)
-                * cfg.iterations
-                * cfg.batch_episodes
-                * (cfg.horizon or envs_lib.make(cfg.env).horizon)
-            )
+            steps_done += (hi - lo) * cfg.iterations * cfg.batch_episodes * horizon
             res = {
                 "avg_return": np.asarray(met.avg_return)[: hi - lo],
                 "behaviour": np.asarray(met.behaviour)[: hi - lo].astype(np.int8),

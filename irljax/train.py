@@ -254,9 +254,9 @@ def make_adapt(config: TrainConfig):
                 cg_iters=config.cg_iters,
                 ls_steps=config.ls_steps,
             )
-            params, _ = trpo.trpo_step(ls.params, surrogate, kl_fn, trpo_config)
+            params, info = trpo.trpo_step(ls.params, surrogate, kl_fn, trpo_config)
             opt_state = ls.opt_state
-            grad_norm = _global_norm(jax.grad(surrogate)(ls.params))
+            grad_norm = info.grad_norm  # trpo_step already differentiated the surrogate
 
         # 5. bookkeeping
         batch_score = avg_return + method.reuse_score_shift
