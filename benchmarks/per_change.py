@@ -1,7 +1,10 @@
-"""Per-change diagnostics of a suite folder: each change's seed-mean score per method and,
-for one method, the within-run spread of its last iterations (0 = stuck, deterministic).
+"""Per-change diagnostics of a suite folder: each change's seed-mean score per profile and
+method and the within-run spread of the last iterations (0 = stuck, deterministic).
+Reads runs.parquet when present, else runs.csv (old files without a profile column are
+read as profile "modern").
 
     python benchmarks/per_change.py RESULTS/nav-II --methods pretrained,random --last 10
+    python benchmarks/per_change.py RESULTS/nav-I --profiles paper,public-code
 """
 
 from __future__ import annotations
@@ -9,7 +12,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-import pandas as pd
+from irljax.report.load import load_results
 
 
 def main() -> None:
@@ -18,25 +21,35 @@ def main() -> None:
     )
     ap.add_argument("suite_dir")
     ap.add_argument("--methods", default="pretrained,random")
+    ap.add_argument("--profiles", default=None, help="comma-separated (default: all found)")
     ap.add_argument("--last", type=int, default=10)
     a = ap.parse_args()
-    df = pd.read_csv(pathlib.Path(a.suite_dir) / "runs.csv")
+    try:
+        df = load_results(pathlib.Path(a.suite_dir))
+    except (OSError, ValueError) as e:
+        ap.exit(2, f"per_change: error: {e}\n")
     methods = a.methods.split(",")
     df = df[df["method"].isin(methods)]
-    score = df.groupby(["method", "change"])["avg_return"].mean().unstack()
+    if a.profiles:
+        df = df[df["profile"].isin(a.profiles.split(","))]
+    if df.empty:
+        ap.exit(2, f"per_change: no rows for methods {methods} in {a.suite_dir}\n")
+    keys = ["profile", "method"]
+    score = df.groupby([*keys, "change"])["avg_return"].mean().unstack()
     print("seed-mean score over all iterations, per change:")
     print(score.round(1).to_string())
     tail = df[df["iteration"] > df["iteration"].max() - a.last]
     spread = (
-        tail.groupby(["method", "change", "seed"])["avg_return"]
+        tail.groupby([*keys, "change", "seed"])["avg_return"]
         .std()
-        .groupby(["method", "change"])
+        .groupby([*keys, "change"])
         .mean()
     )
     spread = spread.unstack()
     print(f"\nmean within-run std of the last {a.last} iterations' returns:")
     print(spread.round(2).to_string())
-    print("\nchanges with zero spread:", {m: int((spread.loc[m] == 0).sum()) for m in spread.index})
+    zero = {"/".join(k): int((spread.loc[k] == 0).sum()) for k in spread.index}
+    print("\nchanges with zero spread:", zero)
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ def test_cell_mean_over_seeds_then_changes():
     df = make_runs("nav-I", scores, iterations=4)
     runs = report.run_scores(df)
     assert runs["score"].tolist() == pytest.approx([-10, -12, -20, -22])
-    cell = report.cell_stats(df).loc[("nav-I", "proposed")]
+    cell = report.cell_stats(df).loc[("modern", "nav-I", "proposed")]
     assert cell["mean"] == pytest.approx(-16.0)
     # s.e. of {-11, -21}: std(ddof=1) = sqrt(50), / sqrt(2) = 5
     assert cell["se"] == pytest.approx(5.0)
@@ -73,36 +73,38 @@ def test_diverged_runs_are_excluded_and_counted():
         ("iw", 1, 1): -20.0,
     }
     df = make_runs("nav-I", scores, iterations=4, diverged={("iw", 0, 1)})
-    cell = report.cell_stats(df).loc[("nav-I", "iw")]
+    cell = report.cell_stats(df).loc[("modern", "nav-I", "iw")]
     assert cell["mean"] == pytest.approx(-15.0)  # changes -10 and -20
     assert cell["n_diverged"] == 1
-    text = report.format_cell(cell["mean"], cell["se"], int(cell["n_diverged"]))
+    text = report.tables.format_cell(cell["mean"], cell["se"], int(cell["n_diverged"]))
     assert text == "-15.00 +- 5.00 (1 diverged)"
-    curves = report.seed_mean_curves(df)[("nav-I", "iw")]
+    curves = report.seed_mean_curves(df)[("modern", "nav-I", "iw")]
     assert np.isfinite(curves).all() and curves.shape == (2, 4)
     # a non-finite return without the flag also marks the run diverged
     df2 = df.assign(diverged_run=False)
-    assert report.cell_stats(df2).loc[("nav-I", "iw"), "n_diverged"] == 1
+    assert report.cell_stats(df2).loc[("modern", "nav-I", "iw"), "n_diverged"] == 1
     # all runs diverged: no value, still counted
     df3 = make_runs("nav-I", {("iw", 0, 0): -1.0}, iterations=2, diverged={("iw", 0, 0)})
-    c3 = report.cell_stats(df3).loc[("nav-I", "iw")]
-    assert report.format_cell(c3["mean"], c3["se"], int(c3["n_diverged"])) == "- (1 diverged)"
+    c3 = report.cell_stats(df3).loc[("modern", "nav-I", "iw")]
+    assert (
+        report.tables.format_cell(c3["mean"], c3["se"], int(c3["n_diverged"])) == "- (1 diverged)"
+    )
 
 
 def test_convergence_criterion():
     # rises linearly from -10 to 0 over iterations 0..19, then flat: r[n] - r[n-10] < 1e-2
     # first holds when r[n-10] is already 0, i.e. n - 10 = 19.
     curve = np.concatenate([np.linspace(-10.0, 0.0, 20), np.zeros(30)])
-    assert report.convergence_iteration(curve) == 29
+    assert report.stats.convergence_iteration(curve) == 29
     # a gain of exactly 0.1 per 10 iterations never meets the criterion -> J
     never = np.arange(60) * 0.01
-    assert report.convergence_iteration(never) == 60
+    assert report.stats.convergence_iteration(never) == 60
     # already flat: the first admissible iteration
-    assert report.convergence_iteration(np.full(40, -5.0)) == 10
+    assert report.stats.convergence_iteration(np.full(40, -5.0)) == 10
     # too short to test
-    assert report.convergence_iteration(np.zeros(8)) == 8
-    curves = {("nav-I", "proposed"): np.stack([curve, never[:50]])}
-    conv = report.convergence_stats(curves).loc[("nav-I", "proposed")]
+    assert report.stats.convergence_iteration(np.zeros(8)) == 8
+    curves = {("modern", "nav-I", "proposed"): np.stack([curve, never[:50]])}
+    conv = report.stats.convergence_stats(curves).loc[("modern", "nav-I", "proposed")]
     assert conv["iter_mean"] == pytest.approx((29 + 50) / 2)
     assert conv["n_not_converged"] == 1
 
@@ -130,8 +132,10 @@ def test_bold_marks_the_highest():
     for m, v in [("random", -60.0), ("pretrained", -25.0), ("prpg", -62.0), ("proposed", -14.0)]:
         for c in range(2):
             scores[(m, c, 0)] = v + c
-    cells = report.cell_stats(make_runs("nav-I", scores, iterations=2))
-    table = report.score_table(cells, report.GROUPS["navigation"], report.MAIN_METHODS)
+    cells = report.cell_stats(make_runs("nav-I", scores, iterations=2)).xs(
+        "modern", level="profile"
+    )
+    table = report.tables.score_table(cells, report.GROUPS["navigation"], report.paper.MAIN_METHODS)
     lines = {line.split(" | ")[0].strip("| "): line for line in table.splitlines()}
     assert "**-13.50 +- 0.50**" in lines["Proposed"]
     for other in ("Random", "Pretrained", "PRPG"):
@@ -197,9 +201,9 @@ def test_write_report_synthetic(tmp_path):
     assert "Table IV" not in text and "Table V" not in text
     assert "Reduced configuration" in text and "3 changes x 2 seeds x 30 iterations" in text
     cells = report.cell_stats(report.load_results(tmp_path / "res"))
-    c = cells.loc[("nav-I", "proposed")]
-    ours = report.format_cell(c["mean"], c["se"])
-    table1 = text.split("## Table I:")[1].split("## ")[0]
+    c = cells.loc[("modern", "nav-I", "proposed")]
+    ours = report.tables.format_cell(c["mean"], c["se"])
+    table1 = text.split("## Table I:")[1].split("\n## ")[0]
     assert f"**{ours}**" in table1
 
 
@@ -227,10 +231,10 @@ def test_final_table_uses_only_the_last_iterations():
                     )
                 )
     df = pd.DataFrame(rows)
-    text = report.final_table(df, report.GROUPS["navigation"])
+    text = report.tables.final_table(df, report.GROUPS["navigation"])
     assert "| **-1.00 +- 0.00** |" in text  # pretrained ends best
     assert "-10.00 +- 0.00" in text
-    assert report.final_table(df, report.GROUPS["reacher"]) is None
+    assert report.tables.final_table(df, report.GROUPS["reacher"]) is None
 
 
 def test_partial_change_files_are_loaded(tmp_path):

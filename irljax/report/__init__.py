@@ -1,0 +1,139 @@
+"""Tables and figures from sweep results, in the format of the paper's Section IV.
+
+Input: a results root holding one folder per suite, ``<root>/<suite>/runs.parquet`` or
+``runs.csv`` (tidy, one row per suite x profile x method x change x seed x iteration,
+written by :mod:`irljax.sweep`) and ``<root>/<suite>/summary.json``. Output
+(:func:`write_report`): ``tables.md`` and the PNG figures fig5-fig10 (+ fig_variants).
+
+The package, one job per module:
+
+- :mod:`~irljax.report.paper`: the paper's numbers (Tables I-V) and the method names;
+- :mod:`~irljax.report.load`: reading runs and summaries, old schemas included;
+- :mod:`~irljax.report.stats`: mean +- s.e. as the paper, bootstrap CIs, paired
+  differences, IQM and probability of improvement (Agarwal et al. 2021);
+- :mod:`~irljax.report.tables`: the paper's tables per profile, markdown;
+- :mod:`~irljax.report.compare`: ordering, step-size control and IQM tables;
+- :mod:`~irljax.report.figures`: the learning-curve figures.
+
+Command line: ``python -m irljax.report ROOT [--out DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+from collections.abc import Sequence
+
+from irljax.report import compare, figures, load, paper, stats, tables
+from irljax.report.load import ResultsError, load_results, load_summaries
+from irljax.report.paper import GROUPS, PAPER, PROFILES
+from irljax.report.stats import (
+    bootstrap_ci,
+    cell_stats,
+    iqm,
+    mean_se,
+    probability_of_improvement,
+    run_scores,
+    seed_mean_curves,
+)
+
+__all__ = [
+    "GROUPS",
+    "PAPER",
+    "PROFILES",
+    "ResultsError",
+    "bootstrap_ci",
+    "build_tables",
+    "cell_stats",
+    "compare",
+    "figures",
+    "iqm",
+    "load",
+    "load_results",
+    "load_summaries",
+    "main",
+    "mean_se",
+    "paper",
+    "probability_of_improvement",
+    "run_scores",
+    "seed_mean_curves",
+    "stats",
+    "tables",
+    "write_report",
+]
+
+
+def build_tables(df, summaries: dict[str, dict] | None = None, curves=None) -> dict[str, str]:
+    """{key: markdown section} for every table whose suites/methods exist in ``df``, in the
+    paper's order (Table II right after Table I), then the comparisons."""
+    summaries = summaries or {}
+    df = stats.tidy(df)
+    cells = stats.cell_stats(df)
+    curves = stats.seed_mean_curves(df) if curves is None else curves
+    out = tables.score_sections(df, cells)
+    t2 = tables.table2(df, summaries, curves) if "table1" in out else None
+    if t2:
+        out = {"table1": out.pop("table1"), "table2": t2, **out}
+    extra = {
+        "ordering": compare.ordering_section(df, cells),
+        "step_size": compare.step_size_section(df, cells, summaries),
+        "rliable": compare.rliable_section(df, cells),
+    }
+    out.update({k: v for k, v in extra.items() if v})
+    for group, suites in GROUPS.items():
+        final = tables.final_table(df, suites)
+        if final:
+            out[f"final_{group}"] = final
+    return out
+
+
+def _atomic_write_text(path: pathlib.Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_report(
+    root: str | os.PathLike, out: str | os.PathLike | None = None
+) -> dict[str, pathlib.Path]:
+    """Write ``tables.md`` and the figures (PNG) for the results under ``root`` into
+    ``out`` (default ``root``). Returns {"tables": path, "fig5": path, ...}; figures and
+    tables whose data are absent are skipped. Nothing is written into the runs folders
+    unless ``out`` is one of them."""
+    root = pathlib.Path(root)
+    df = load_results(root)
+    summaries = load_summaries(root)
+    out_dir = pathlib.Path(out) if out is not None else root
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(f"report output {out_dir} is a file, not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    curves = stats.seed_mean_curves(df)
+    sections = build_tables(df, summaries, curves)
+    paths = figures.write_figures(curves, summaries, out_dir)
+
+    known = {s for g in GROUPS.values() for s in g}
+    other = sorted(set(df["suite"]) - known)
+    body = [tables.header(root, df, summaries), ""]
+    if other:
+        body += [f"Suites not in any paper table (ignored here): {', '.join(other)}.", ""]
+    body += [t + "\n" for t in sections.values()]
+    if paths:
+        body.append("## Figures\n")
+        body += [f"![{n}]({p.name})" for n, p in paths.items()]
+    tpath = out_dir / "tables.md"
+    _atomic_write_text(tpath, "\n".join(body).rstrip() + "\n")
+    return {"tables": tpath, **paths}
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="Tables and figures from irljax sweep results.")
+    ap.add_argument("root", help="results root (holds <suite>/runs.csv or runs.parquet)")
+    ap.add_argument("--out", default=None, help="output folder (default: the root)")
+    args = ap.parse_args(argv)
+    try:
+        paths = write_report(args.root, args.out)
+    except (OSError, ValueError) as e:
+        ap.exit(2, f"irljax report: error: {e}\n")
+    for name, p in paths.items():
+        print(f"{name}: {p}")

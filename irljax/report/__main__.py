@@ -1,0 +1,3 @@
+from irljax.report import main
+
+main()
