@@ -109,7 +109,8 @@ def row(table_text, first_cell):
 @pytest.fixture(scope="module")
 def tables_md(tmp_path_factory):
     root = tmp_path_factory.mktemp("res")
-    write_results(root, make_frame(), summary_extra={"profiles": {"paper": {"lr": 0.01}}})
+    extra = {"profiles": ["paper", "modern"], "profile_lr": {"paper": 0.01}}
+    write_results(root, make_frame(), summary_extra=extra)
     paths = report.write_report(root, root / "out")
     return paths["tables"].read_text()
 
@@ -292,3 +293,12 @@ def test_figures_say_when_there_is_no_ci_band(tmp_path):
     assert note([1, 1]) == "one change per panel: no CI band (it needs >= 2 changes)"
     assert note([3, 3]) == "shaded: 95% bootstrap CI of the mean over changes"
     assert "only where a panel has >= 2" in note([1, 3])
+
+
+def test_profile_lr_from_summary():
+    lr = report.load.profile_lr
+    assert lr({"nav-I": {"profile_lr": {"paper": 0.01}}}, "nav-I", "paper") == 0.01
+    assert lr({"nav-I": {"profiles": {"modern": {"lr": 3e-4}}}}, "nav-I", "modern") == 3e-4
+    # the list of names that the sweep writes carries no lr
+    assert lr({"nav-I": {"profiles": ["paper", "modern"]}}, "nav-I", "paper") is None
+    assert lr({}, "nav-I", "paper") is None

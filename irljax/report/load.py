@@ -180,15 +180,17 @@ def load_summaries(root: str | os.PathLike) -> dict[str, dict]:
 
 def profile_lr(summaries: dict[str, dict], suite: str, profile: str) -> float | None:
     """The learning rate of ``profile`` on ``suite`` as the sweep recorded it in
-    summary.json (``profiles: {name: {"lr": x}}`` or ``profile_lr: {name: x}``), else None."""
+    summary.json: ``profile_lr: {name: lr}``, or ``profiles: {name: {"lr": lr}}`` (a
+    plain list of profile names carries none); else None."""
     sm = summaries.get(suite) or {}
-    for v in (
-        (sm.get("profiles") or {}).get(profile, {}),
-        {"lr": (sm.get("profile_lr") or {}).get(profile)},
-    ):
-        if isinstance(v, dict) and v.get("lr") is not None:
-            try:
-                return float(v["lr"])
-            except (TypeError, ValueError):
-                return None
+    candidates = []
+    if isinstance(sm.get("profile_lr"), dict):
+        candidates.append(sm["profile_lr"].get(profile))
+    if isinstance(sm.get("profiles"), dict) and isinstance(sm["profiles"].get(profile), dict):
+        candidates.append(sm["profiles"][profile].get("lr"))
+    for v in candidates:
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            continue
     return None

@@ -362,11 +362,12 @@ def runs_table(config: dict, summaries: dict[str, dict]) -> str:
         spi = sm.get("seconds_per_iteration_single_run")
         rows.append([
             s, f"{c} x {k} x {j}", num("runs", "d"), num("diverged_runs", "d"),
-            num("wall_seconds", ".1f"), num("env_steps_per_second", ".3g"),
+            num("wall_seconds_all_sessions" if "wall_seconds_all_sessions" in sm
+                else "wall_seconds", ".1f"), num("env_steps_per_second", ".3g"),
             "-" if spi is None else f"{spi * 1e3:.3g}",
             f"{sm.get('device_kind', '-')} ({sm.get('platform', '-')})",
         ])  # fmt: skip
-    header = ["Suite", "changes x seeds x iterations", "runs", "diverged", "wall s",
+    header = ["Suite", "changes x seeds x iterations", "runs", "diverged", "wall s (all sessions)",
               "env-steps/s", "ms/iteration (single run)", "device"]  # fmt: skip
     return markdown_table(header, rows)
 
