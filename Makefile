@@ -9,7 +9,7 @@ BENCH_ARGS ?=
 # Extra pip requirements, e.g. EXTRA_PIP='jax[cuda12]' for an NVIDIA GPU.
 EXTRA_PIP ?=
 
-.PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 clean
+.PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 parity clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,13 +29,18 @@ lint: $(STAMP)
 	$(BIN)/ruff check irljax envs benchmarks tests
 	$(BIN)/ruff format --check irljax envs benchmarks tests
 
-# Full navigation suite at the paper's scale (Tables I-III, ablation, Figs. 5-8).
+# Full navigation suite at the paper's scale for the four profiles (paper, public-code,
+# corrected, modern): Tables I-III, ablation, step-size control, Figs. 5-8.
 bench: $(STAMP)
 	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation $(BENCH_ARGS)
 
 # A reduced configuration that finishes in a few minutes on a 2-core CPU.
 bench-quick: $(STAMP)
-	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation-quick --changes 3 --seeds 2 --iterations 40 --pretrain-iterations 150 $(BENCH_ARGS)
+	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation-quick --changes 2 --seeds 2 --iterations 30 --pretrain-iterations 60 --methods random,pretrained,prpg,proposed,pr,iw --lr-grid none $(BENCH_ARGS)
+
+# The public-code profile on the authors' demo changes vs their stored returns.
+parity: $(STAMP)
+	$(BIN)/python benchmarks/parity.py --out benchmarks/results/parity
 
 speed: $(STAMP)
 	$(BIN)/python benchmarks/speed.py --out benchmarks/speed_results.json

@@ -9,7 +9,8 @@ Reward: ``-d(pos, goal) - ctrl_cost * |a|^2 - puddle_penalty * hit`` where ``d``
 the Euclidean distance (or its square when ``squared_distance`` is 1; the paper's
 text says squared, the public code and the scale of Table I use Euclidean).
 A move that would end inside a puddle is rejected (the agent stays) and costs
-``puddle_penalty``. Done when within ``goal_tolerance`` of the goal.
+``puddle_penalty``. Done when within ``goal_tolerance`` of the goal (a disc, as the
+paper says, or the public code's square ``|dx| < tol and |dy| < tol``: ``square_goal_test``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ class PointParams:
     puddle_penalty: jax.Array  # []
     goal_tolerance: jax.Array  # []
     squared_distance: jax.Array  # [] 0.0 (Euclidean, default) or 1.0 (squared)
+    square_goal_test: jax.Array  # [] 0.0: done when |pos - goal| < tol (the paper's text);
+    # 1.0: done when |dx| < tol and |dy| < tol (the public code's navigation.py)
 
 
 @struct.dataclass
@@ -107,6 +110,7 @@ class PointWorld(Environment):
             puddle_penalty=jnp.float32(0.1),
             goal_tolerance=jnp.float32(0.01),
             squared_distance=jnp.float32(self._squared),
+            square_goal_test=jnp.float32(0.0),
         )
 
     def sample_params(self, key: jax.Array) -> PointParams:
@@ -155,18 +159,20 @@ class PointWorld(Environment):
         hit = puddle_hit(proposal, params)
         pos = jnp.where(hit, state.pos, proposal)
         dist = jnp.linalg.norm(pos - params.goal)
+        in_square = jnp.all(jnp.abs(pos - params.goal) < params.goal_tolerance)
+        reached = jnp.where(params.square_goal_test > 0.5, in_square, dist < params.goal_tolerance)
         reward_dist = -self.distance(pos, params)
         reward_ctrl = -params.ctrl_cost * jnp.sum(action**2)
         reward_puddle = -params.puddle_penalty * hit.astype(jnp.float32)
         reward = reward_dist + reward_ctrl + reward_puddle
         t = state.t + 1
-        done = (dist < params.goal_tolerance) | (t >= self.horizon)
+        done = reached | (t >= self.horizon)
         info = {
             "reward_dist": reward_dist,
             "reward_ctrl": reward_ctrl,
             "reward_puddle": reward_puddle,
             "hit_puddle": hit,
-            "reached_goal": dist < params.goal_tolerance,
+            "reached_goal": reached,
         }
         return pos, PointState(pos=pos, t=t), reward, done, info
 

@@ -57,7 +57,19 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         help="adaptation iterations (paper: 100 Types I/III, 500 Type II)",
     )
     g.add_argument(
-        "--pretrain-iterations", type=_positive, help="iterations of pretraining on M_{t-1}"
+        "--pretrain-iterations",
+        type=_positive,
+        help="iterations of pretraining on M_{t-1} for every profile (default: each "
+        "profile's own length, see `irljax list`)",
+    )
+    g.add_argument(
+        "--profiles",
+        help="comma-separated profiles (default: paper,public-code,corrected,modern)",
+    )
+    g.add_argument(
+        "--lr-grid",
+        help="learning rates of the step-size control for Pretrained and IW, comma-separated, "
+        "or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
     )
     g.add_argument(
         "--batch-episodes",
@@ -74,8 +86,8 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         type=_kv,
         default=[],
         metavar="KEY=VALUE",
-        help="override a method number for every method, e.g. --set lr=0.02 --set u0=5 "
-        "(keys: MethodParams fields)",
+        help="override a method number for every method and profile, e.g. --set lr=0.02 "
+        "--set adam=0 (keys: MethodParams fields)",
     )
     g.add_argument(
         "--config",
@@ -83,7 +95,7 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         type=_kv,
         default=[],
         metavar="KEY=VALUE",
-        help="override a TrainConfig field, e.g. --config optimizer=sgd --config hidden=(64,64)",
+        help="override a TrainConfig field, e.g. --config hidden=(64,64) --config horizon=50",
     )
     e = p.add_argument_group("execution")
     e.add_argument(
@@ -119,6 +131,14 @@ def _suite_from_args(name: str, args):
             ov[field] = v
     if args.methods:
         ov["methods"] = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    if getattr(args, "profiles", None):
+        ov["profiles"] = tuple(m.strip() for m in args.profiles.split(",") if m.strip())
+    if getattr(args, "lr_grid", None):
+        text = args.lr_grid.strip().lower()
+        try:
+            ov["lr_grid"] = () if text == "none" else tuple(float(x) for x in text.split(","))
+        except ValueError as e:
+            raise ValueError(f"--lr-grid: expected numbers or 'none', got {args.lr_grid!r}") from e
     return get_suite(name, **ov)
 
 
@@ -150,7 +170,7 @@ def _overrides(args):
     return method_ov, config_ov
 
 
-def _validate(suites, method_ov, config_ov):
+def _validate(suites, method_ov, config_ov, out=None, changes=None):
     """Build everything that can fail on bad input, without compiling."""
     from irljax.sweep import method_table, train_config
 
@@ -158,6 +178,23 @@ def _validate(suites, method_ov, config_ov):
         train_config(s, **config_ov)
         train_config(s, pretrain=True, **config_ov)
         method_table(s, method_ov)
+        if changes is not None and not all(0 <= c < s.changes for c in changes):
+            raise ValueError(f"--change {changes[0]} out of range 0..{s.changes - 1}")
+    if out is not None:
+        _check_out(pathlib.Path(out))
+
+
+def _check_out(out: pathlib.Path) -> None:
+    """A results folder must be a (creatable, writable) directory."""
+    import os
+
+    p = out
+    while not p.exists():
+        p = p.parent
+    if not p.is_dir():
+        raise ValueError(f"--out {out}: {p} is a file, not a folder")
+    if not os.access(p, os.W_OK):
+        raise ValueError(f"--out {out}: {p} is not writable")
 
 
 def _maybe_distributed(args):
@@ -175,7 +212,7 @@ def cmd_bench(args) -> int:
     method_ov, config_ov = _overrides(args)
     # before anything touches a JAX backend
     _maybe_distributed(args)
-    _validate(suites, method_ov, config_ov)
+    _validate(suites, method_ov, config_ov, out=args.out)
     root = pathlib.Path(args.out)
     for s in suites:
         run_suite(
@@ -201,9 +238,9 @@ def cmd_run(args) -> int:
     method_ov, config_ov = _overrides(args)
     # before anything touches a JAX backend
     _maybe_distributed(args)
-    _validate([suite], method_ov, config_ov)
     out = pathlib.Path(args.out or f"results/{suite.name}")
     changes = None if args.change is None else [args.change]
+    _validate([suite], method_ov, config_ov, out=out, changes=changes)
     run_suite(
         suite,
         out,
@@ -240,6 +277,11 @@ def cmd_fig4(args) -> int:
 
 
 def cmd_list(args) -> int:
+    if getattr(args, "profile", None):
+        from irljax.profiles import describe
+
+        print(describe(args.profile, args.suite_kind))
+        return 0
     import envs
     from irljax.methods import method_overrides
     from irljax.suites import SUITES
@@ -247,7 +289,12 @@ def cmd_list(args) -> int:
     print("environments:")
     for k, v in envs.registered().items():
         print(f"  {k:14s} {v}")
+    from irljax.profiles import PROFILES, get_profile
+
     print("methods:", ", ".join(m for m in method_overrides() if m != "scratch"))
+    print("profiles (every value and its source: irljax list --profile NAME):")
+    for name in PROFILES:
+        print(f"  {name:12s} {get_profile(name).summary}")
     print("suites:")
     for s in SUITES.values():
         print(
@@ -297,7 +344,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, default=0)
     f.set_defaults(func=cmd_fig4)
 
-    ls = sub.add_parser("list", help="list environments, methods and suites")
+    ls = sub.add_parser("list", help="list environments, methods, profiles and suites")
+    ls.add_argument("--profile", help="print every value of this profile with its source")
+    ls.add_argument(
+        "--suite-kind", default="navigation", help="navigation, mujoco-reacher or mujoco"
+    )
     ls.set_defaults(func=cmd_list)
     return p
 
@@ -308,9 +359,18 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, CheckpointError, FileNotFoundError) as e:
+    except (ValueError, CheckpointError, OSError) as e:
         print(f"irljax: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        out = getattr(args, "out", None)
+        where = f" in {out}" if out else ""
+        print(
+            f"\nirljax: interrupted. Finished chunks are saved{where}; run the same command "
+            "again to resume.",
+            file=sys.stderr,
+        )
+        return 130
 
 
 if __name__ == "__main__":

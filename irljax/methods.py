@@ -5,24 +5,33 @@ pieces, each selected by a traced integer so that one compiled program serves
 every method (and ``vmap`` can run different methods side by side):
 
 * the behaviour policy (current / uniform relaxation / a fresh relaxed network /
-  the reused old policy), chosen per iteration by :func:`choose_behaviour`;
-* the per-decision importance ratio correcting for the behaviour policy
-  (:func:`per_decision_ratio`, paper eq. 11);
-* the episode weight or return transform (:func:`episode_signal`: paper eq. 12
-  importance weighting, the public code's variant, RWR-1/2/3).
+  a defensive mixture / the reused old policy), chosen per iteration by
+  :func:`choose_behaviour`;
+* the importance ratio correcting for the behaviour policy
+  (:func:`per_decision_ratio`: paper eq. 11 as printed, the public code's,
+  self-normalised, or the unbiased per-decision estimator);
+* the learning signal (:func:`learning_signal`: reward-to-go, baseline, paper eq. 12
+  importance weighting, the public code's variant, RWR-1/2/3), which with the loss
+  normalisation (:func:`loss_normaliser`) defines the surrogate the learner ascends.
+
+The base learner's own numbers live here too (optimizer, discount, baseline, mean
+head, action scaling, initialisation: :data:`LEARNER_FIELDS`), so the profiles of
+SPEC section 8 differ only in numbers and run side by side in one program.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 from flax import struct
 
 # -- kinds (traced ints) ----------------------------------------------------
-RELAX_UNIFORM, RELAX_NETWORK = 0, 1
-RATIO_TRUNCATED, RATIO_REFERENCE, RATIO_SELF_NORMALIZED = 0, 1, 2
+RELAX_UNIFORM, RELAX_NETWORK, RELAX_MIXTURE = 0, 1, 2
+RATIO_TRUNCATED, RATIO_REFERENCE, RATIO_SELF_NORMALIZED, RATIO_PER_DECISION = 0, 1, 2, 3
 WEIGHT_NONE, WEIGHT_IW, WEIGHT_IW_REFERENCE, WEIGHT_RWR1, WEIGHT_RWR2, WEIGHT_RWR3 = range(6)
 
 
@@ -34,13 +43,18 @@ class MethodParams:
       init_from_pretrained: 1.0 starts from theta*_{t-1}, 0.0 from a fresh init.
       relaxed_episodes: k, the number of burn-in episodes with a relaxed behaviour
         policy (paper eq. 9; 0 = no relaxation).
-      relax_kind: RELAX_UNIFORM (paper: Uniform(A)) or RELAX_NETWORK (public code:
-        a freshly initialised Gaussian MLP).
-      ratio_kind: RATIO_TRUNCATED (paper eq. 11 in log space, truncated at
-        ``ratio_clip``) or RATIO_REFERENCE (public code: smoothed, per-step batch
-        standardised, shifted to min 0) or RATIO_SELF_NORMALIZED (not in the paper:
-        per-decision weighted importance sampling, bounded by m).
-      ratio_clip: upper bound on the per-decision product (inf = unbiased).
+      relax_kind: RELAX_UNIFORM (paper: Uniform(A)), RELAX_NETWORK (public code:
+        a freshly initialised Gaussian MLP) or RELAX_MIXTURE (the ``corrected``
+        profile: each relaxed episode is uniform with probability ``relax_mix``, else
+        drawn from pi_theta; see :func:`mixture_log_ratio`).
+      relax_mix: epsilon of RELAX_MIXTURE.
+      ratio_kind: RATIO_TRUNCATED (paper eq. 11 as printed, in log space, truncated
+        at ``ratio_clip``), RATIO_REFERENCE (public code: smoothed, per-step batch
+        standardised, shifted to min 0), RATIO_SELF_NORMALIZED (not in the paper:
+        per-decision weighted importance sampling, bounded by m) or
+        RATIO_PER_DECISION (each reward weighted by its own cumulative ratio:
+        unbiased when the behaviour covers the target's support).
+      ratio_clip: upper bound on the cumulative ratio (inf = no truncation).
       ratio_smooth: epsilon of the reference ratio.
       weight_kind: WEIGHT_NONE, WEIGHT_IW (eq. 12), WEIGHT_IW_REFERENCE, WEIGHT_RWR1/2/3.
       u0, du: smoothness constant of eq. 12 and its increment per iteration.
@@ -54,6 +68,16 @@ class MethodParams:
         the rllab VPG the paper follows [14] does; 0.0 = none (the public code).
       lr: learning rate. gamma: discount.
       max_kl, cg_damping: TRPO's step bound and damping (TRPO learner only).
+      adam: 1.0 scales the REINFORCE step with Adam, 0.0 plain gradient ascent
+        (the paper's Algorithm 1 line 11 and the public code's SGD).
+      tanh_mean: 1.0 bounds the policy mean with tanh (public code), 0.0 linear.
+      normalize_actions: 1.0 the policy acts in [-1, 1]^A mapped onto the env box
+        (rllab's ``normalize``), 0.0 raw actions clipped by the env (paper, public code).
+      xavier_init: 1.0 Xavier-uniform kernels, zero biases (public code), 0.0 flax's
+        lecun-normal. init_log_std: initial log std of a fresh policy.
+      active_iterations: iterations n >= this make no update (a run of J iterations
+        then returns the policy after ``active_iterations`` updates; how profiles with
+        different pretraining lengths share one pretraining program).
     """
 
     init_from_pretrained: jax.Array
@@ -76,7 +100,29 @@ class MethodParams:
     gamma: jax.Array
     max_kl: jax.Array
     cg_damping: jax.Array
+    relax_mix: jax.Array
+    adam: jax.Array
+    tanh_mean: jax.Array
+    normalize_actions: jax.Array
+    xavier_init: jax.Array
+    init_log_std: jax.Array
+    active_iterations: jax.Array
 
+
+# The base learner's numbers: a profile sets them for every method, and pretraining
+# (a plain learner from scratch) takes only these from user overrides.
+LEARNER_FIELDS = (
+    "lr",
+    "gamma",
+    "baseline",
+    "max_kl",
+    "cg_damping",
+    "adam",
+    "tanh_mean",
+    "normalize_actions",
+    "xavier_init",
+    "init_log_std",
+)
 
 _INT_FIELDS = ("relax_kind", "ratio_kind", "weight_kind")
 
@@ -101,7 +147,20 @@ BASE = dict(
     gamma=0.99,
     max_kl=0.01,
     cg_damping=0.01,
+    relax_mix=0.5,
+    adam=1.0,
+    tanh_mean=0.0,
+    normalize_actions=1.0,
+    xavier_init=0.0,
+    init_log_std=0.0,
+    active_iterations=float("inf"),
 )
+_KIND_RANGES = {
+    "relax_kind": (RELAX_UNIFORM, RELAX_MIXTURE),
+    "ratio_kind": (RATIO_TRUNCATED, RATIO_PER_DECISION),
+    "weight_kind": (WEIGHT_NONE, WEIGHT_RWR3),
+}
+_FLAG_FIELDS = ("adam", "tanh_mean", "normalize_actions", "xavier_init", "baseline")
 
 
 SUITE_KINDS = ("navigation", "mujoco-reacher", "mujoco")
@@ -163,12 +222,29 @@ def method_overrides(suite_kind: str = "navigation") -> dict[str, dict]:
 METHODS = tuple(method_overrides())
 
 
-def make_method(name: str, suite_kind: str = "navigation", **overrides) -> MethodParams:
-    """Build the ``MethodParams`` of a named method; keyword overrides replace numbers.
+def validate_values(values: dict) -> None:
+    """Clear errors for numbers no method can mean (before anything is compiled)."""
+    for k, (lo, hi) in _KIND_RANGES.items():
+        v = values[k]
+        if isinstance(v, bool) or float(v) != int(float(v)) or not lo <= int(float(v)) <= hi:
+            raise ValueError(f"{k} must be an integer in {lo}..{hi}, got {v!r}")
+    for k in _FLAG_FIELDS:
+        if float(values[k]) not in (0.0, 1.0):
+            raise ValueError(f"{k} must be 0 or 1, got {values[k]!r}")
+    for k, v in values.items():
+        if k not in ("ratio_clip", "active_iterations", "w_hi") and not math.isfinite(float(v)):
+            raise ValueError(f"{k} must be a finite number, got {v!r}")
+    if not 0.0 <= float(values["relax_mix"]) < 1.0:
+        raise ValueError(f"relax_mix must be in [0, 1), got {values['relax_mix']!r}")
+    if not 0.0 < float(values["gamma"]) <= 1.0:
+        raise ValueError(f"gamma must be in (0, 1], got {values['gamma']!r}")
+    for k in ("lr", "ratio_clip", "relaxed_episodes", "active_iterations", "max_kl"):
+        if not float(values[k]) >= 0.0:
+            raise ValueError(f"{k} must be >= 0, got {values[k]!r}")
 
-    Raises:
-      ValueError: unknown method or unknown override key (listing the valid ones).
-    """
+
+def method_values(name: str, suite_kind: str = "navigation", **overrides) -> dict:
+    """The numbers of a named method (:data:`BASE` + its table entry + overrides)."""
     table = method_overrides(suite_kind)
     if name not in table:
         raise ValueError(f"unknown method {name!r}; valid methods: {', '.join(table)}")
@@ -178,7 +254,15 @@ def make_method(name: str, suite_kind: str = "navigation", **overrides) -> Metho
         raise ValueError(
             f"unknown method parameter(s) {bad}; valid parameters: {', '.join(sorted(fields))}"
         )
-    values = {**BASE, **table[name], **overrides}
+    for k, v in overrides.items():
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"method parameter {k} must be a number, got {v!r}")
+    return {**BASE, **table[name], **overrides}
+
+
+def from_values(values: dict) -> MethodParams:
+    """``MethodParams`` from a complete dict of numbers (validated)."""
+    validate_values(values)
     return MethodParams(
         **{
             k: jnp.asarray(v, jnp.int32 if k in _INT_FIELDS else jnp.float32)
@@ -187,40 +271,194 @@ def make_method(name: str, suite_kind: str = "navigation", **overrides) -> Metho
     )
 
 
+def make_method(name: str, suite_kind: str = "navigation", **overrides) -> MethodParams:
+    """Build the ``MethodParams`` of a named method; keyword overrides replace numbers.
+
+    Raises:
+      ValueError: unknown method, unknown override key (listing the valid ones), or a
+        value no method can mean (a kind out of range, a flag not 0/1, NaN).
+    """
+    return from_values(method_values(name, suite_kind, **overrides))
+
+
 def stack_methods(methods: list[MethodParams]) -> MethodParams:
     """Stack methods along a new leading axis (for vmap)."""
     return jax.tree.map(lambda *xs: jnp.stack(xs), *methods)
 
 
-# -- policy relaxation ------------------------------------------------------
+# -- the behaviour policy -----------------------------------------------------
+@struct.dataclass
+class Behaviour:
+    """What samples an iteration's batch.
+
+    code: rollout.CURRENT / UNIFORM / RELAXED_NET / REUSED / MIXTURE (int32 []).
+    net: parameters of the Gaussian network used for non-uniform episodes.
+    uniform_episodes: [m] bool, episodes whose actions are Uniform(A).
+    """
+
+    code: jax.Array
+    net: Any
+    uniform_episodes: jax.Array
+
+
+def choose_behaviour(
+    key, method: MethodParams, current, relaxed_net, old, episodes_seen, scores, psi, m: int
+) -> Behaviour:
+    """Algorithm 3's behaviour policy for one iteration.
+
+    Relaxed (eq. 9) while ``episodes_seen < k``: Uniform(A) (paper), a fresh network
+    (public code) or the defensive mixture (``corrected``); otherwise PRPG's reuse of the
+    old policy (Algorithm 4: pick old with softmax(nu * scores), reuse with prob psi);
+    otherwise the current policy.
+    """
+    from irljax.rollout import CURRENT, MIXTURE, RELAXED_NET, REUSED, UNIFORM
+
+    k_choose, k_psi, k_mix = jax.random.split(key, 3)
+    relax = episodes_seen < method.relaxed_episodes
+    p_old = reuse_probability(scores, method.reuse_temperature)
+    use_old = (
+        (method.reuse_prob > 0)
+        & jax.random.bernoulli(k_choose, p_old)
+        & jax.random.bernoulli(k_psi, psi)
+        & ~relax
+    )
+    kind = method.relax_kind
+    use_uniform = relax & (kind == RELAX_UNIFORM)
+    use_net = relax & (kind == RELAX_NETWORK)
+    use_mix = relax & (kind == RELAX_MIXTURE)
+    code = jnp.select(
+        [use_uniform, use_net, use_mix, use_old], [UNIFORM, RELAXED_NET, MIXTURE, REUSED], CURRENT
+    ).astype(jnp.int32)
+    net = jax.tree.map(
+        lambda cur, rel, o: jnp.where(use_net, rel, jnp.where(use_old, o, cur)),
+        current,
+        relaxed_net,
+        old,
+    )
+    mixed = jax.random.bernoulli(k_mix, method.relax_mix, (m,))
+    uniform_episodes = use_uniform | (use_mix & mixed)
+    return Behaviour(code=code, net=net, uniform_episodes=uniform_episodes)
+
+
+def behaviour_log_ratio(
+    logp_target: jax.Array,
+    logp_net: jax.Array,
+    log_uniform: jax.Array,
+    mask: jax.Array,
+    behaviour: Behaviour,
+    method: MethodParams,
+) -> tuple[jax.Array, jax.Array]:
+    """Per-step log densities of the behaviour and the cumulative log ratio
+    ``log pi_theta(a_0..a_t) / b(a_0..a_t)`` of every prefix.
+
+    For the per-step behaviours (uniform, a network, the reused policy) ``b`` is a
+    product over steps, so the cumulative log ratio is a cumulative sum. For the
+    defensive mixture (RELAX_MIXTURE) the episode's component is drawn once, so the
+    prefix density is ``eps * U(a_0..a_t) + (1 - eps) * pi_theta(a_0..a_t)`` (see
+    :func:`mixture_log_ratio`).
+
+    Args:
+      logp_target: [m, T] log pi_theta(a_t|s_t) at sampling time.
+      logp_net: [m, T] log density under the behaviour network.
+      log_uniform: [m, T] log density of Uniform(A) at each action (log 0 stand-in
+        outside the box: :func:`irljax.rollout.log_uniform_steps`).
+    Returns:
+      (logp_behaviour [m, T] per step, log_prefix_ratio [m, T]).
+    """
+    from irljax.rollout import CURRENT, MIXTURE
+
+    uni = behaviour.uniform_episodes[:, None]
+    logp_beh = jnp.where(uni, log_uniform, logp_net)
+    prefix = jnp.cumsum((logp_target - logp_beh) * mask, axis=-1)
+    mix = mixture_log_ratio(logp_target, log_uniform, mask, method.relax_mix)
+    prefix = jnp.where(behaviour.code == MIXTURE, mix, prefix)
+    prefix = jnp.where(behaviour.code == CURRENT, 0.0, prefix)
+    return jax.lax.stop_gradient(logp_beh), jax.lax.stop_gradient(prefix)
+
+
+def importance_ratio(
+    logp_target: jax.Array,
+    logp_net: jax.Array,
+    log_uniform: jax.Array,
+    mask: jax.Array,
+    behaviour: Behaviour,
+    method: MethodParams,
+) -> jax.Array:
+    """The [m, T] ratios an iteration's learning signal uses: 1 for an on-policy batch,
+    else :func:`per_decision_ratio` of the behaviour's densities
+    (:func:`behaviour_log_ratio`)."""
+    from irljax.rollout import CURRENT
+
+    logp_beh, prefix = behaviour_log_ratio(
+        logp_target, logp_net, log_uniform, mask, behaviour, method
+    )
+    ratio = per_decision_ratio(logp_target, logp_beh, mask, method, log_prefix=prefix)
+    return jnp.where(behaviour.code == CURRENT, 1.0, ratio)
+
+
+def mixture_log_ratio(logp_target, log_uniform, mask, eps) -> jax.Array:
+    """Cumulative log ratio of pi_theta to the defensive mixture behaviour.
+
+    The ``corrected`` profile's relaxation: each relaxed episode follows Uniform(A) with
+    probability eps and pi_theta otherwise (defensive importance sampling, Hesterberg
+    1995, at the episode level; the episode-level analogue of the epsilon-greedy spirit
+    of the paper's Remark 1). Its prefix density covers pi_theta's support, so the
+    per-decision estimator is unbiased, and the cumulative ratio
+    ``w_t = 1 / ((1 - eps) + eps * U_{0:t} / pi_{0:t})`` is bounded by 1 / (1 - eps) at
+    every t, independent of the horizon (a per-step mixture's product is bounded only by
+    (1 - eps)^-t). Uniform episodes keep the exploration; episodes drawn from pi_theta
+    keep the gradient (effective sample size about (1 - eps) m instead of about 1 for
+    eq. 11 with a uniform behaviour, as measured in RESULTS.md).
+
+    Args: logp_target, log_uniform (per action, see :func:`behaviour_log_ratio`), mask:
+      [m, T]; eps scalar in [0, 1).
+    Returns: [m, T] log w_t.
+    """
+    cum_p = jnp.cumsum(logp_target * mask, axis=-1)
+    cum_u = jnp.cumsum(log_uniform * mask, axis=-1)
+    log_b = jnp.logaddexp(jnp.log(eps) + cum_u, jnp.log1p(-eps) + cum_p)
+    return cum_p - log_b
+
+
+# -- importance ratios (paper eq. 11 and alternatives) -------------------------
 def per_decision_ratio(
     logp_target: jax.Array,
     logp_behaviour: jax.Array,
     mask: jax.Array,
     method: MethodParams,
+    log_prefix: jax.Array | None = None,
 ) -> jax.Array:
-    """Per-decision importance ratios ``prod_{t' <= t} pi(a_t'|s_t') / pi_r(a_t'|s_t')``.
+    """Cumulative importance ratios ``c_t = pi_theta(a_0..a_t) / b(a_0..a_t)``.
 
-    Paper eq. 11. ``RATIO_TRUNCATED`` (the default) sums log-ratios over time and
-    truncates the product at ``ratio_clip`` in log space: ``c_t = exp(min(sum_{t'<=t}
-    log rho_t', log ratio_clip))``, so products over 100 steps neither under- nor
-    overflow and the weights are bounded in [0, ratio_clip]; with ``ratio_clip=inf``
-    it is the unbiased ordinary per-decision estimator. ``RATIO_REFERENCE``
-    reproduces the public code: ``c_t = c_{t-1} (p_t + eps) / (q_t + eps)``, then
-    standardised across the batch and shifted to min 0 at every step.
+    ``RATIO_TRUNCATED`` and ``RATIO_PER_DECISION`` use ``c_t = exp(min(log_prefix_t,
+    log ratio_clip))`` in log space, so products over 100 steps neither under- nor
+    overflow and, with a finite clip, the weights are bounded in [0, ratio_clip] (Theorem
+    1 asks for bounded weights; truncation adds bias). The two kinds differ in how
+    :func:`learning_signal` uses ``c_t``: eq. 11 as printed multiplies the whole
+    reward-to-go from t by c_t, which is biased (rewards after t are scored under the
+    behaviour's later actions); the per-decision kind weights each reward by its own
+    c_t' (Precup, Sutton & Singh 2000), unbiased when the behaviour's support covers
+    pi_theta's and the ratio is not truncated. Note that Uniform(A) does NOT cover a
+    Gaussian's support (actions outside the box have pi > 0 and b = 0), so even the
+    per-decision estimator is biased with the paper's uniform relaxation; the
+    ``corrected`` profile therefore relaxes with a defensive mixture.
+    ``RATIO_REFERENCE`` reproduces the public code: ``c_t = c_{t-1} (p_t + eps) / (q_t +
+    eps)``, then standardised across the batch and shifted to min 0 at every step.
     ``RATIO_SELF_NORMALIZED`` (an option beyond the paper) is per-decision weighted
     importance sampling: the cumulative ratios are normalised across the m episodes at
-    every step (mean 1, bounded by m; consistent, not unbiased), so relaxed episodes keep
-    a usable weight even when pi_theta is far from uniform.
+    every step (mean 1, bounded by m; consistent, not unbiased).
 
     Args:
-      logp_target, logp_behaviour, mask: [m, T].
+      logp_target, logp_behaviour, mask: [m, T] per-step log densities and mask.
+      log_prefix: [m, T] cumulative log ratio (default: cumsum of the per-step log
+        ratios; :func:`behaviour_log_ratio` gives it for the mixture behaviour).
     Returns:
       [m, T] ratios (not differentiated).
     """
-    lr = (logp_target - logp_behaviour) * mask
+    if log_prefix is None:
+        log_prefix = jnp.cumsum((logp_target - logp_behaviour) * mask, axis=-1)
     log_clip = jnp.log(method.ratio_clip)
-    truncated = jnp.exp(jnp.minimum(jnp.cumsum(lr, axis=-1), log_clip))
+    truncated = jnp.exp(jnp.minimum(log_prefix, log_clip))
 
     eps = method.ratio_smooth
 
@@ -234,14 +472,24 @@ def per_decision_ratio(
     xs = (logp_target.T, logp_behaviour.T, mask.T)
     _, ref = jax.lax.scan(ref_step, jnp.ones(logp_target.shape[0]), xs)
     # Self-normalised: c_{i,t} = m * softmax_i(sum_{t'<=t} log rho_{i,t'}) over episodes.
-    cum = jnp.cumsum(lr, axis=-1)
-    sn = logp_target.shape[0] * jax.nn.softmax(cum, axis=0)
+    sn = logp_target.shape[0] * jax.nn.softmax(log_prefix, axis=0)
     ratio = jnp.select(
         [method.ratio_kind == RATIO_REFERENCE, method.ratio_kind == RATIO_SELF_NORMALIZED],
         [ref.T, sn],
         truncated,
     )
     return jax.lax.stop_gradient(ratio)
+
+
+def effective_sample_size(ratio: jax.Array, mask: jax.Array) -> jax.Array:
+    """Kish's ESS of the ratios across episodes, ``(sum_i c)^2 / sum_i c^2`` per step,
+    averaged over the steps where some episode is running. ratio, mask: [m, T]."""
+    c = ratio * mask
+    num = jnp.square(c.sum(0))
+    den = jnp.maximum(jnp.square(c).sum(0), 1e-30)
+    alive = mask.sum(0) > 0
+    ess = jnp.where(alive, num / den, 0.0)
+    return ess.sum() / jnp.maximum(alive.sum(), 1)
 
 
 # -- importance weighting and return transforms -----------------------------
@@ -285,37 +533,67 @@ def rwr_transform(returns: jax.Array, kind: jax.Array, exploration: jax.Array) -
     return jnp.select([kind == WEIGHT_RWR1, kind == WEIGHT_RWR2], [rwr1, rwr2], rwr3)
 
 
-def episode_signal(
-    reward_to_go: jax.Array,
+def learning_signal(
+    rewards: jax.Array,
     mask: jax.Array,
-    returns: jax.Array,
+    ratio: jax.Array,
     u: jax.Array,
     exploration: jax.Array,
     method: MethodParams,
 ) -> tuple[jax.Array, jax.Array]:
-    """The per-step learning signal ``A_{i,t}`` multiplying ``grad log pi(a_t|s_t)``.
+    """The coefficient ``A_{i,t}`` of ``grad log pi(a_t|s_t)`` in the surrogate.
 
-    For WEIGHT_NONE / IW kinds: ``w_i * (G_{i,t} - b_t)`` (eq. 13, with the optional
-    time-dependent baseline ``b_t``); for RWR kinds the return transform
-    ``lambda(r_i)`` replaces the reward-to-go (no baseline: lambda >= 0 by design).
+    With ``G_t`` the discounted reward-to-go and ``b_t = mean_i G_{i,t}`` the optional
+    time-dependent baseline:
+
+    * eq. 11 as printed (and the reference / self-normalised kinds):
+      ``c_t (G_t - b_t)``;
+    * per-decision (RATIO_PER_DECISION): ``sum_{t' >= t} gamma^{t'-t} c_t' r_t' - c_t b_t``
+      (each reward weighted by its own cumulative ratio);
+    * times the episode weight ``w_i`` (eqs. 12, 13; 1 without IW), or replaced by the
+      RWR return transform ``lambda(r_i)`` (Table III; no ratio, no baseline).
 
     Args:
-      reward_to_go, mask: [m, T]; returns: [m] discounted returns; u: scalar.
+      rewards, mask, ratio: [m, T]; u, exploration: scalars.
     Returns:
-      (signal [m, T], weights [m]) where weights are the episode weights used.
+      (coefficients [m, T] without gradient, episode weights [m]).
     """
+    from irljax.rollout import discounted_reward_to_go
+
+    rtg = discounted_reward_to_go(rewards, mask, method.gamma)
+    returns = rtg[:, 0]
     kind = method.weight_kind
-    ones = jnp.ones_like(returns)
     iw = importance_weights(returns, u, method.w_lo, method.w_hi)
-    rtg_mean = (reward_to_go * mask).sum(-1) / jnp.maximum(mask.sum(-1), 1.0)
-    ref = reference_weights(rtg_mean)
-    w = jnp.select([kind == WEIGHT_IW, kind == WEIGHT_IW_REFERENCE], [iw, ref], ones)
+    rtg_mean = (rtg * mask).sum(-1) / jnp.maximum(mask.sum(-1), 1.0)
+    w = jnp.select(
+        [kind == WEIGHT_IW, kind == WEIGHT_IW_REFERENCE],
+        [iw, reference_weights(rtg_mean)],
+        jnp.ones_like(returns),
+    )
+    b = method.baseline * (rtg * mask).sum(0) / jnp.maximum(mask.sum(0), 1.0)  # [T]
+    printed = ratio * (rtg - b)
+    weighted_rtg = discounted_reward_to_go(ratio * rewards, mask, method.gamma)
+    per_decision = weighted_rtg - ratio * b
+    adv = jnp.where(method.ratio_kind == RATIO_PER_DECISION, per_decision, printed)
     is_rwr = kind >= WEIGHT_RWR1
     lam = rwr_transform(returns, kind, exploration)
-    b = (reward_to_go * mask).sum(0) / jnp.maximum(mask.sum(0), 1.0)  # [T]
-    adv = reward_to_go - method.baseline * b
-    signal = jnp.where(is_rwr, lam[:, None] * jnp.ones_like(reward_to_go), w[:, None] * adv)
-    return jax.lax.stop_gradient(signal), jnp.where(is_rwr, lam, w)
+    coef = jnp.where(is_rwr, lam[:, None] * jnp.ones_like(rtg), w[:, None] * adv) * mask
+    return jax.lax.stop_gradient(coef), jnp.where(is_rwr, lam, w)
+
+
+def loss_normaliser(mask: jax.Array, method: MethodParams) -> jax.Array:
+    """Divisor of each step's term in the surrogate, [m, T].
+
+    The mean over all valid steps of the batch (rllab's VPG, the public code's
+    ``weighted_mean``), except under the public code's IW, whose loss is the mean over
+    episodes of each episode's mean over its own steps (``reinforce.py``: ``t_loss =
+    sum_t(...) / sum_t mask``, ``loss = -mean(weights * t_loss)``).
+    """
+    m = mask.shape[0]
+    total = jnp.maximum(mask.sum(), 1.0)
+    per_episode = m * jnp.maximum(mask.sum(-1, keepdims=True), 1.0)
+    per_episode = jnp.broadcast_to(per_episode, mask.shape)
+    return jnp.where(method.weight_kind == WEIGHT_IW_REFERENCE, per_episode, total)
 
 
 # -- policy reuse (PRPG, Algorithm 4) ---------------------------------------
@@ -327,3 +605,16 @@ def reuse_probability(scores: jax.Array, temperature: jax.Array) -> jax.Array:
 def update_score(score, used, batch_return):
     """Running mean of Algorithm 4, lines 16-17 / 21-22."""
     return (score * used + batch_return) / (used + 1.0), used + 1.0
+
+
+def update_scores(scores, used, batch_score, code):
+    """Algorithm 4's bookkeeping: the reused (old) policy's score when ``code`` is
+    REUSED, else the current policy's. scores, used: [2] (old, current)."""
+    from irljax.rollout import REUSED
+
+    reused = code == REUSED
+    s_old, u_old = update_score(scores[0], used[0], batch_score)
+    s_new, u_new = update_score(scores[1], used[1], batch_score)
+    new_scores = jnp.where(reused, jnp.stack([s_old, scores[1]]), jnp.stack([scores[0], s_new]))
+    new_used = jnp.where(reused, jnp.stack([u_old, used[1]]), jnp.stack([used[0], u_new]))
+    return new_scores, new_used

@@ -7,15 +7,17 @@ afterwards in one pass (see :mod:`irljax.train`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 from flax import struct
 
-# Behaviour policies. The three Gaussian ones share one network structure, so a
+# Behaviour policies (MIXTURE: some episodes uniform, the rest pi_theta). The Gaussian
+# ones share one network structure, so a
 # rollout selects a parameter set and runs one MLP forward pass per step.
-CURRENT, UNIFORM, RELAXED_NET, REUSED = 0, 1, 2, 3
+CURRENT, UNIFORM, RELAXED_NET, REUSED, MIXTURE = 0, 1, 2, 3, 4
 
 
 @struct.dataclass
@@ -33,57 +35,80 @@ class Batch:
     mask: jax.Array
 
 
+def action_box(env, normalize_actions):
+    """``(low, high)`` of the policy's action space: [-1, 1]^A when ``normalize_actions``
+    (traced 0/1; rllab's ``normalize`` wrapper) else the env's own box (raw actions, as
+    the paper and the public code's navigation envs)."""
+    env_low = jnp.asarray(env.action_space.low)
+    env_high = jnp.asarray(env.action_space.high)
+    norm = normalize_actions > 0.5
+    return jnp.where(norm, -1.0, env_low), jnp.where(norm, 1.0, env_high)
+
+
+def to_env_action(env, action, normalize_actions):
+    """Map a policy-space action onto the env's box (affinely when normalised)."""
+    low = jnp.asarray(env.action_space.low)
+    high = jnp.asarray(env.action_space.high)
+    mapped = low + (action + 1.0) * 0.5 * (high - low)
+    return jnp.where(normalize_actions > 0.5, mapped, action)
+
+
+def log_uniform_density(env, normalize_actions) -> jax.Array:
+    """log of Uniform(A)'s density in the policy's action space (paper eq. 9)."""
+    a = env.action_size
+    raw = -math.log(env.action_space.volume)
+    return jnp.where(normalize_actions > 0.5, -a * math.log(2.0), raw)
+
+
+def log_uniform_steps(env, actions: jax.Array, normalize_actions) -> jax.Array:
+    """log Uniform(A)(a_t) for a batch of actions [..., A] -> [...]: the box's log density
+    inside it and -1e30 (a finite stand-in for log 0) outside. Actions sampled from a
+    Gaussian almost always leave a small box, where Uniform(A) has no density."""
+    low, high = action_box(env, normalize_actions)
+    inside = jnp.all((actions >= low) & (actions <= high), axis=-1)
+    return jnp.where(inside, log_uniform_density(env, normalize_actions), -1e30)
+
+
 def rollout(
     env,
-    apply_fn: Callable,
+    policy_fn: Callable,
     key: jax.Array,
     env_params,
     net_params,
-    use_uniform: jax.Array,
+    uniform_episodes: jax.Array,
     num_episodes: int,
     horizon: int,
-    normalize_actions: bool = True,
+    normalize_actions=1.0,
 ) -> Batch:
     """Sample ``num_episodes`` episodes of length ``horizon``.
 
     Args:
       env: an :class:`envs.base.Environment`.
-      apply_fn: ``(net_params, obs) -> (mean, log_std)``.
+      policy_fn: ``(net_params, obs) -> (mean, log_std)``.
       net_params: parameters of the Gaussian behaviour network.
-      use_uniform: bool scalar; if true actions are drawn from Uniform(action box)
-        instead of the network (policy relaxation, paper eq. 9).
-      normalize_actions: the policy acts in [-1, 1]^A, mapped affinely onto the env's
-        action box (rllab's ``normalize`` wrapper, which the paper's benchmark [14]
-        and the public code use); the env clips as usual. ``Batch.actions`` holds
-        the policy-space actions.
+      uniform_episodes: bool, scalar or [num_episodes]: those episodes draw their
+        actions from Uniform(A) instead of the network (policy relaxation, eq. 9).
+      normalize_actions: traced 0/1; the policy acts in [-1, 1]^A, mapped affinely onto
+        the env's box (rllab's ``normalize``), or directly in the env's box (raw). The
+        env clips as usual. ``Batch.actions`` holds the policy-space actions.
     """
-    env_low = jnp.asarray(env.action_space.low)
-    env_high = jnp.asarray(env.action_space.high)
-    if normalize_actions:
-        low, high = -jnp.ones_like(env_low), jnp.ones_like(env_high)
-    else:
-        low, high = env_low, env_high
-
-    def to_env(a):
-        if not normalize_actions:
-            return a
-        return env_low + (a + 1.0) * 0.5 * (env_high - env_low)
-
+    low, high = action_box(env, normalize_actions)
     act_size = env.action_size
+    uniform_episodes = jnp.broadcast_to(uniform_episodes, (num_episodes,))
 
-    def one_episode(key):
+    def one_episode(key, use_uniform):
         k_reset, k_steps = jax.random.split(key)
         obs0, state0 = env.reset(k_reset, env_params)
 
         def step(carry, k):
             obs, state, alive = carry
             k_act, k_u, k_env = jax.random.split(k, 3)
-            mean, log_std = apply_fn(net_params, obs)
+            mean, log_std = policy_fn(net_params, obs)
             gauss = mean + jnp.exp(log_std) * jax.random.normal(k_act, (act_size,))
             unif = jax.random.uniform(k_u, (act_size,), minval=low, maxval=high)
             action = jnp.where(use_uniform, unif, gauss)
             next_obs, next_state, reward, done, _ = env.step(
-                k_env, state, to_env(action), env_params
+                k_env, state, to_env_action(env, action, normalize_actions), env_params
             )
             # Freeze the episode after it ends so later steps stay finite and masked.
             next_obs = jnp.where(alive, next_obs, obs)
@@ -95,7 +120,8 @@ def rollout(
         _, (obs, actions, rewards, mask) = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), keys)
         return obs, actions, rewards, mask
 
-    obs, actions, rewards, mask = jax.vmap(one_episode)(jax.random.split(key, num_episodes))
+    keys = jax.random.split(key, num_episodes)
+    obs, actions, rewards, mask = jax.vmap(one_episode)(keys, uniform_episodes)
     return Batch(obs=obs, actions=actions, rewards=rewards, mask=mask)
 
 

@@ -4,52 +4,45 @@
 
 ``adapt`` is built from nested ``lax.scan`` (iterations -> time steps) and contains
 no Python control flow on traced values, so ``jax.jit(jax.vmap(adapt))`` runs a
-whole sweep (methods x changes x seeds) as one program. The method is data
-(:class:`irljax.methods.MethodParams`); the static :class:`TrainConfig` fixes the
-shapes and the base learner.
+whole sweep (profiles x methods x changes x seeds) as one program. The method and the
+base learner's numbers are data (:class:`irljax.methods.MethodParams`); the static
+:class:`TrainConfig` fixes the shapes and which learner unit (:mod:`irljax.learners`).
 
-Algorithm 3 of the paper, one iteration (``n`` = iteration, ``eta`` = episodes seen):
+Algorithm 3 of the paper, one iteration (``eta`` = episodes seen):
 
-1. behaviour policy: relaxed (uniform, eq. 9) while ``eta < k``; otherwise PRPG's
-   reuse choice (Algorithm 4) if ``reuse_prob > 0``; otherwise the current policy;
+1. behaviour policy (:func:`irljax.methods.choose_behaviour`): relaxed while
+   ``eta < k`` (eq. 9), PRPG's reuse (Algorithm 4), or the current policy;
 2. sample m episodes (:func:`irljax.rollout.rollout`);
-3. per-decision ratios (eq. 11), episode weights (eq. 12) or RWR transforms;
-4. gradient of the surrogate ``sum_t c_t A_t log pi(a_t|s_t)`` (eqs. 11, 13), one
-   step of the base learner (REINFORCE via optax, or TRPO);
-5. ``eta += m``, ``u += du``, ``psi *= decay``.
+3. importance ratios (eq. 11 and alternatives) and the learning signal (eqs. 12, 13,
+   RWR): :func:`irljax.methods.per_decision_ratio`, :func:`irljax.methods.learning_signal`;
+4. one step of the base learner on the surrogate ``sum_t c_t A_t log pi(a_t|s_t)``;
+5. ``eta += m``, ``u += du``, ``psi *= decay``; the score of the iteration is the
+   TARGET policy's mean return (as the authors log it): where the batch came from
+   another policy, the current policy is sampled once more for the curve.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import jax
 import jax.numpy as jnp
-import optax
 from flax import struct
 
 import envs as envs_lib
 from irljax import methods as M
-from irljax.policy import GaussianMLP, gaussian_kl, gaussian_logp
-from irljax.rollout import (
-    CURRENT,
-    RELAXED_NET,
-    REUSED,
-    UNIFORM,
-    Batch,
-    discounted_reward_to_go,
-    rollout,
-)
-
-LEARNERS = ("reinforce", "trpo")
-OPTIMIZERS = ("adam", "sgd")
+from irljax.learners import LEARNERS, Objective, make_learner
+from irljax.policy import GaussianMLP, distribution, gaussian_kl, gaussian_logp, init_params
+from irljax.rollout import CURRENT, Batch, log_uniform_steps, rollout
 
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     """Static configuration (shapes and program structure). Hashable.
+
+    The learner's numbers (optimizer, lr, gamma, baseline, mean head, action scaling,
+    initialisation) are traced ``MethodParams`` leaves, not fields here.
 
     Attributes:
       env: environment id (see ``envs.registered()``).
@@ -57,13 +50,13 @@ class TrainConfig:
       batch_episodes: episodes per iteration m.
       horizon: episode length H (None = the env's).
       hidden: hidden layer sizes of the Gaussian MLP.
-      init_log_std: initial log std of the policy (0 = std 1, as rllab / the public code).
-      tanh_mean: bound the mean with tanh (public code) instead of a linear head.
-      normalize_actions: the policy acts in [-1, 1]^A mapped onto the env's action box
-        (rllab's ``normalize``, used by the paper's benchmark and the public code).
-      learner: ``reinforce`` (optax step on the surrogate) or ``trpo``.
-      optimizer: ``adam`` (default; rllab's VPG) or ``sgd`` (public code).
+      learner: ``reinforce`` (REINFORCE/VPG) or ``trpo``.
       cg_iters, ls_steps: TRPO's conjugate-gradient iterations and line-search halvings.
+      target_eval_iterations: in the first this many iterations (None = all), an
+        iteration whose batch came from another policy (relaxed, reused) samples the
+        current policy once more so that the score is the target policy's return;
+        later iterations score the batch (cheaper where no method can relax or reuse
+        any more: PRPG's reuse probability decays geometrically).
     """
 
     env: str = "nav-I"
@@ -71,39 +64,31 @@ class TrainConfig:
     batch_episodes: int = 20
     horizon: int | None = None
     hidden: tuple[int, ...] = (100, 100)
-    init_log_std: float = 0.0
-    tanh_mean: bool = False
-    normalize_actions: bool = True
     learner: str = "reinforce"
-    optimizer: str = "adam"
     cg_iters: int = 10
     ls_steps: int = 10
+    target_eval_iterations: int | None = None
 
     def __post_init__(self):
         if self.learner not in LEARNERS:
             raise ValueError(f"unknown learner {self.learner!r}; valid: {', '.join(LEARNERS)}")
-        if self.optimizer not in OPTIMIZERS:
-            raise ValueError(
-                f"unknown optimizer {self.optimizer!r}; valid: {', '.join(OPTIMIZERS)}"
-            )
-        for name in ("iterations", "batch_episodes"):
+        for name in ("iterations", "batch_episodes", "cg_iters", "ls_steps"):
             v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
-        if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
-            raise ValueError(f"horizon must be a positive integer or None, got {self.horizon!r}")
-        for name in ("tanh_mean", "normalize_actions"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
-        if isinstance(self.init_log_std, bool) or not isinstance(self.init_log_std, int | float):
-            raise ValueError(f"init_log_std must be a number, got {self.init_log_std!r}")
+        for name in ("horizon", "target_eval_iterations"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+                raise ValueError(f"{name} must be a non-negative integer or None, got {v!r}")
         if not isinstance(self.hidden, tuple | list):
             raise ValueError(
                 f"hidden must be a tuple of layer sizes, e.g. (100, 100), got {self.hidden!r}"
             )
-        if not self.hidden or any((not isinstance(h, int)) or h < 1 for h in self.hidden):
+        if not self.hidden or any(
+            isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
+        ):
             raise ValueError(f"hidden must be positive integers, got {self.hidden!r}")
-        envs_lib.make(self.env)  # unknown env -> clear error listing the valid ones
+        make_env(self.env)  # unknown env -> clear error listing the valid ones
         object.__setattr__(self, "hidden", tuple(self.hidden))
 
     def replace(self, **kw) -> TrainConfig:
@@ -114,15 +99,27 @@ class TrainConfig:
         return dataclasses.replace(self, **kw)
 
 
+_ENVS: dict[str, Any] = {}
+
+
+def make_env(name: str):
+    """``envs.make(name)``, built once per process (MJX envs compile a model)."""
+    if name not in _ENVS:
+        _ENVS[name] = envs_lib.make(name)
+    return _ENVS[name]
+
+
 @struct.dataclass
 class Metrics:
     """Per-iteration outputs, each [J]."""
 
-    avg_return: jax.Array  # mean undiscounted return of the m sampled episodes
-    behaviour: jax.Array  # int: rollout.CURRENT / UNIFORM / RELAXED_NET / REUSED
+    avg_return: jax.Array  # the score: mean undiscounted return of the TARGET policy
+    behaviour_return: jax.Array  # mean return of the batch that was sampled
+    behaviour: jax.Array  # int: rollout.CURRENT / UNIFORM / RELAXED_NET / REUSED / MIXTURE
     mean_weight_max: jax.Array  # max episode weight (diagnostic)
-    episode_length: jax.Array  # mean episode length
+    episode_length: jax.Array  # mean episode length of the sampled batch
     grad_norm: jax.Array
+    ess: jax.Array  # effective sample size of the importance ratios (m on-policy)
     finite: jax.Array  # bool: params and returns finite after this iteration
 
 
@@ -140,19 +137,17 @@ class LoopState:
 
 
 def policy_network(config: TrainConfig, env) -> GaussianMLP:
-    return GaussianMLP(env.action_size, config.hidden, config.init_log_std, config.tanh_mean)
+    return GaussianMLP(env.action_size, config.hidden)
 
 
-def init_policy(config: TrainConfig, key: jax.Array):
-    """Fresh policy parameters for ``config``'s env."""
-    env = envs_lib.make(config.env)
-    net = policy_network(config, env)
-    return net.init(key, jnp.zeros((env.obs_size,), jnp.float32))
-
-
-def _base_optimizer(config: TrainConfig) -> optax.GradientTransformation:
-    # The learning rate is traced (a MethodParams leaf), so it is applied outside optax.
-    return optax.scale_by_adam() if config.optimizer == "adam" else optax.identity()
+def init_policy(config: TrainConfig, key: jax.Array, method: M.MethodParams | None = None):
+    """Fresh policy parameters for ``config``'s env (initialised as ``method`` says;
+    default: the modern learner's lecun-normal init, std 1)."""
+    env = make_env(config.env)
+    method = method if method is not None else M.make_method("scratch")
+    return init_params(
+        policy_network(config, env), key, env.obs_size, method.xavier_init, method.init_log_std
+    )
 
 
 def make_adapt(config: TrainConfig):
@@ -163,110 +158,93 @@ def make_adapt(config: TrainConfig):
       ``pretrained`` is a policy pytree (theta*_{t-1}; ignored when
       ``method.init_from_pretrained == 0``), ``method`` a ``MethodParams``.
     """
-    env = envs_lib.make(config.env)
+    env = make_env(config.env)
     horizon = config.horizon or env.horizon
     m = config.batch_episodes
     net = policy_network(config, env)
-    apply_fn = net.apply
-    opt = _base_optimizer(config)
-    log_uniform = (
-        -env.action_size * math.log(2.0)
-        if config.normalize_actions
-        else -math.log(env.action_space.volume)
+    learner = make_learner(config.learner, config.cg_iters, config.ls_steps)
+    eval_until = (
+        config.iterations
+        if config.target_eval_iterations is None
+        else config.target_eval_iterations
     )
-    if config.learner == "trpo":
-        from irljax import trpo
+
+    def sample(key, env_params, net_params, uniform, method):
+        def policy_fn(p, obs):
+            return distribution(net, p, obs, method.tanh_mean)
+
+        return rollout(
+            env,
+            policy_fn,
+            key,
+            env_params,
+            net_params,
+            uniform,
+            m,
+            horizon,
+            method.normalize_actions,
+        )
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):
-        # (4 keys: one is spare; kept so recorded results stay reproducible)
-        key, _, k_reuse, k_roll = jax.random.split(ls.key, 4)
-        # 1. behaviour policy
-        relax = ls.episodes_seen < method.relaxed_episodes
-        p_old = M.reuse_probability(ls.scores, method.reuse_temperature)
-        k_c, k_psi = jax.random.split(k_reuse)
-        choose_old = jax.random.bernoulli(k_c, p_old)
-        use_old = (method.reuse_prob > 0) & choose_old & jax.random.bernoulli(k_psi, ls.psi)
-        use_uniform = relax & (method.relax_kind == M.RELAX_UNIFORM)
-        use_relaxed_net = relax & (method.relax_kind == M.RELAX_NETWORK)
-        use_old = use_old & ~relax
-        behaviour = jnp.select(
-            [use_uniform, use_relaxed_net, use_old], [UNIFORM, RELAXED_NET, REUSED], CURRENT
-        ).astype(jnp.int32)
-        beh_params = jax.tree.map(
-            lambda cur, rel, old: jnp.where(use_relaxed_net, rel, jnp.where(use_old, old, cur)),
+        key, k_eval, k_beh, k_roll = jax.random.split(ls.key, 4)
+        beh = M.choose_behaviour(
+            k_beh,
+            method,
             ls.params,
             ls.relaxed_net,
             pretrained,
-        )
-        # 2. sample
-        batch: Batch = rollout(
-            env,
-            apply_fn,
-            k_roll,
-            env_params,
-            beh_params,
-            use_uniform,
+            ls.episodes_seen,
+            ls.scores,
+            ls.psi,
             m,
-            horizon,
-            config.normalize_actions,
         )
-        # 3. ratios and weights (no gradient)
-        mean_b, log_std_b = apply_fn(beh_params, batch.obs)
-        logp_beh = jnp.where(
-            use_uniform, log_uniform, gaussian_logp(mean_b, log_std_b, batch.actions)
-        )
-        mean_old, log_std_old = apply_fn(ls.params, batch.obs)
+        batch: Batch = sample(k_roll, env_params, beh.net, beh.uniform_episodes, method)
+        batch_return = batch.rewards.sum(-1).mean()
+
+        def target_eval():
+            again = sample(k_eval, env_params, ls.params, False, method).rewards.sum(-1).mean()
+            return jnp.where(beh.code == CURRENT, batch_return, again)
+
+        if eval_until >= config.iterations:
+            target_return = target_eval()
+        elif eval_until == 0:
+            target_return = batch_return
+        else:  # n is the scan index, never batched: a real branch even under vmap
+            target_return = jax.lax.cond(n < eval_until, target_eval, lambda: batch_return)
+        # importance ratios and the learning signal (no gradient)
+        mean_old, log_std_old = distribution(net, ls.params, batch.obs, method.tanh_mean)
         logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
-        on_policy = behaviour == CURRENT
-        ratio = jnp.where(
-            on_policy, 1.0, M.per_decision_ratio(logp_old, logp_beh, batch.mask, method)
+        mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
+        logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
+        log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
+        ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
+        coef, weights = M.learning_signal(
+            batch.rewards, batch.mask, ratio, ls.u, jnp.exp(log_std_old).mean(), method
         )
-        rtg = discounted_reward_to_go(batch.rewards, batch.mask, method.gamma)
-        disc_returns = rtg[:, 0]
-        avg_return = batch.rewards.sum(-1).mean()
-        exploration = jnp.exp(log_std_old).mean()
-        signal, weights = M.episode_signal(rtg, batch.mask, disc_returns, ls.u, exploration, method)
-        coef = jax.lax.stop_gradient(ratio * signal * batch.mask)
-        norm = jnp.maximum(batch.mask.sum(), 1.0)
+        coef = coef / M.loss_normaliser(batch.mask, method)
 
-        # 4. base learner step
-        def surrogate(p):
-            mean, log_std = apply_fn(p, batch.obs)
-            logp = gaussian_logp(mean, log_std, batch.actions)
-            return jnp.sum(jnp.exp(logp - logp_old) * coef) / norm
+        def surrogate(p):  # gradient at p = params: sum coef * grad log pi (eqs. 11, 13)
+            mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
+            return jnp.sum(jnp.exp(gaussian_logp(mean, log_std, batch.actions) - logp_old) * coef)
 
-        if config.learner == "reinforce":
-            grads = jax.grad(lambda p: -surrogate(p))(ls.params)
-            updates, opt_state = opt.update(grads, ls.opt_state, ls.params)
-            params = jax.tree.map(lambda p, u: p - method.lr * u, ls.params, updates)
-            grad_norm = _global_norm(grads)
-        else:
-            valid = batch.mask
+        def kl(p):
+            mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
+            kls = gaussian_kl(mean_old, log_std_old, mean, log_std) * batch.mask
+            return kls.sum() / jnp.maximum(batch.mask.sum(), 1.0)
 
-            def kl_fn(p):
-                mean, log_std = apply_fn(p, batch.obs)
-                kl = gaussian_kl(mean_old, log_std_old, mean, log_std)
-                return jnp.sum(kl * valid) / norm
-
-            trpo_config = trpo.TRPOConfig(
-                max_kl=method.max_kl,
-                damping=method.cg_damping,
-                cg_iters=config.cg_iters,
-                ls_steps=config.ls_steps,
-            )
-            params, info = trpo.trpo_step(ls.params, surrogate, kl_fn, trpo_config)
-            opt_state = ls.opt_state
-            grad_norm = info.grad_norm  # trpo_step already differentiated the surrogate
-
-        # 5. bookkeeping
-        batch_score = avg_return + method.reuse_score_shift
-        s_old, u_old = M.update_score(ls.scores[0], ls.used[0], batch_score)
-        s_new, u_new = M.update_score(ls.scores[1], ls.used[1], batch_score)
-        scores = jnp.where(
-            use_old, jnp.stack([s_old, ls.scores[1]]), jnp.stack([ls.scores[0], s_new])
+        params, opt_state, info = learner.step(
+            ls.params, ls.opt_state, Objective(surrogate, kl), method
         )
-        used = jnp.where(use_old, jnp.stack([u_old, ls.used[1]]), jnp.stack([ls.used[0], u_new]))
-        finite = jnp.isfinite(avg_return) & jnp.all(
+        active = n < method.active_iterations
+        params, opt_state = jax.tree.map(
+            lambda new, old: jnp.where(active, new, old),
+            (params, opt_state),
+            (ls.params, ls.opt_state),
+        )
+        scores, used = M.update_scores(
+            ls.scores, ls.used, batch_return + method.reuse_score_shift, beh.code
+        )
+        finite = jnp.isfinite(target_return) & jnp.all(
             jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(params)])
         )
         new_ls = LoopState(
@@ -281,26 +259,28 @@ def make_adapt(config: TrainConfig):
             key=key,
         )
         metrics = Metrics(
-            avg_return=avg_return,
-            behaviour=behaviour,
+            avg_return=target_return,
+            behaviour_return=batch_return,
+            behaviour=beh.code,
             mean_weight_max=weights.max(),
             episode_length=batch.mask.sum(-1).mean(),
-            grad_norm=grad_norm,
+            grad_norm=info.grad_norm,
+            ess=M.effective_sample_size(ratio, batch.mask),
             finite=finite,
         )
         return new_ls, metrics
 
     def adapt(key: jax.Array, env_params, pretrained, method: M.MethodParams):
         k_init, k_relax, k_loop = jax.random.split(key, 3)
-        obs0 = jnp.zeros((env.obs_size,), jnp.float32)
-        fresh = net.init(k_init, obs0)
+        fresh = init_params(net, k_init, env.obs_size, method.xavier_init, method.init_log_std)
         params = jax.tree.map(
             lambda pre, fr: jnp.where(method.init_from_pretrained > 0.5, pre, fr), pretrained, fresh
         )
+        relaxed = init_params(net, k_relax, env.obs_size, method.xavier_init, method.init_log_std)
         ls = LoopState(
             params=params,
-            opt_state=opt.init(params),
-            relaxed_net=net.init(k_relax, obs0),
+            opt_state=learner.init(params),
+            relaxed_net=relaxed,
             episodes_seen=jnp.float32(0.0),
             u=method.u0.astype(jnp.float32),
             psi=method.reuse_prob.astype(jnp.float32),
@@ -335,7 +315,3 @@ def init_policy_shapes(config: TrainConfig):
     """Zeros with the policy's structure (a placeholder for 'no pretrained policy')."""
     shapes = jax.eval_shape(lambda k: init_policy(config, k), jax.random.key(0))
     return jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
-
-
-def _global_norm(tree) -> jax.Array:
-    return jnp.sqrt(sum(jnp.sum(jnp.square(x)) for x in jax.tree.leaves(tree)))

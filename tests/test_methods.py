@@ -84,19 +84,63 @@ def test_rwr_transforms():
     assert np.all(np.diff(rwr1) < 0)  # higher return -> higher weight
 
 
-def test_episode_signal_baseline_and_weights():
-    rtg = jnp.array([[3.0, 1.0], [1.0, 1.0]])
-    mask = jnp.ones_like(rtg)
-    returns = rtg[:, 0]
-    meth = M.make_method("pretrained")  # no weighting, baseline on
-    sig, w = M.episode_signal(rtg, mask, returns, jnp.float32(1.0), jnp.float32(1.0), meth)
+def test_learning_signal_baseline_and_weights():
+    rewards = jnp.array([[2.0, 1.0], [0.0, 1.0]])  # gamma 1: reward-to-go [[3, 1], [1, 1]]
+    rtg = np.array([[3.0, 1.0], [1.0, 1.0]])
+    mask = jnp.ones_like(rewards)
+    ones = jnp.ones_like(rewards)
+    meth = M.make_method("pretrained", gamma=1.0)  # no weighting, baseline on
+    sig, w = M.learning_signal(rewards, mask, ones, jnp.float32(1.0), jnp.float32(1.0), meth)
     np.testing.assert_allclose(sig, [[1.0, 0.0], [-1.0, 0.0]])
     np.testing.assert_allclose(w, [1.0, 1.0])
-    meth = M.make_method("iw", baseline=0.0, u0=0.0)
-    sig, w = M.episode_signal(rtg, mask, returns, jnp.float32(2.0), jnp.float32(1.0), meth)
+    meth = M.make_method("iw", baseline=0.0, u0=0.0, gamma=1.0)
+    sig, w = M.learning_signal(rewards, mask, ones, jnp.float32(2.0), jnp.float32(1.0), meth)
     # raw = [2, 0] + 2 = [4, 2] / 3
     np.testing.assert_allclose(w, [4 / 3, 2 / 3], rtol=1e-6)
-    np.testing.assert_allclose(sig, np.array([[4 / 3], [2 / 3]]) * np.asarray(rtg), rtol=1e-6)
+    np.testing.assert_allclose(sig, np.array([[4 / 3], [2 / 3]]) * rtg, rtol=1e-6)
+
+
+def test_per_decision_signal_weights_each_reward_by_its_own_ratio():
+    """RATIO_PER_DECISION: A_t = sum_{t'>=t} gamma^(t'-t) c_t' r_t'; eq. 11 as printed:
+    c_t * G_t. Hand-computed on one episode of three steps."""
+    rewards = jnp.array([[1.0, 2.0, 4.0]])
+    c = jnp.array([[0.5, 2.0, 3.0]])
+    mask = jnp.ones_like(rewards)
+    g = 0.5
+    pd_m = M.make_method("pr", ratio_kind=M.RATIO_PER_DECISION, baseline=0.0, gamma=g)
+    sig, _ = M.learning_signal(rewards, mask, c, jnp.float32(0.0), jnp.float32(1.0), pd_m)
+    want = [0.5 * 1 + g * 2.0 * 2 + g**2 * 3.0 * 4, 2.0 * 2 + g * 3.0 * 4, 3.0 * 4]
+    np.testing.assert_allclose(sig[0], want, rtol=1e-6)
+    pr_m = M.make_method("pr", baseline=0.0, gamma=g)
+    sig, _ = M.learning_signal(rewards, mask, c, jnp.float32(0.0), jnp.float32(1.0), pr_m)
+    G = [1 + g * 2 + g**2 * 4, 2 + g * 4, 4.0]
+    np.testing.assert_allclose(sig[0], np.asarray(c[0]) * np.asarray(G), rtol=1e-6)
+
+
+def test_mixture_ratio_bounded_and_outside_box_means_no_uniform_density():
+    """Defensive mixture: w_t = pi_0:t / (eps U_0:t + (1 - eps) pi_0:t) <= 1 / (1 - eps);
+    an action outside the box has U = 0, so the episode's weight is exactly 1/(1-eps)."""
+    eps = 0.5
+    lp = jnp.full((2, 4), -1.0)
+    lu = jnp.array([[0.0, 0.0, 0.0, 0.0], [0.0, -1e30, 0.0, 0.0]])
+    w = jnp.exp(M.mixture_log_ratio(lp, lu, jnp.ones((2, 4)), eps))
+    # episode 0: U/pi = e^1 per step -> w_t = 1 / (0.5 + 0.5 e^(t+1))
+    np.testing.assert_allclose(w[0], 1 / (0.5 + 0.5 * np.exp(np.arange(1, 5))), rtol=1e-5)
+    np.testing.assert_allclose(w[1, 1:], 2.0, rtol=1e-6)
+    assert float(w.max()) <= 1 / (1 - eps) + 1e-6
+
+
+def test_bad_method_values_are_clear_errors():
+    for kw, msg in [
+        (dict(weight_kind=2.5), "weight_kind must be an integer"),
+        (dict(relax_kind=99), "relax_kind must be an integer"),
+        (dict(adam=0.5), "adam must be 0 or 1"),
+        (dict(init_log_std=float("nan")), "finite"),
+        (dict(gamma=1.5), "gamma"),
+        (dict(relax_mix=1.0), "relax_mix"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            M.make_method("proposed", **kw)
 
 
 def test_prpg_selection_probability():
