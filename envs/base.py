@@ -13,13 +13,25 @@ structure) live on the environment object and are static.
 
 ``step`` does no auto-reset: callers run fixed-horizon episodes and mask the
 steps after ``done`` (see :func:`irljax.rollout.rollout`).
+
+Params checks (:class:`EnvParamsError`, a ``ValueError`` naming the field):
+
+* ``env.validate(params, batch_dims=None) -> int``: at the Python boundary, on concrete
+  params (e.g. a sweep's ``[changes]`` batch with ``batch_dims=1``) before compiling:
+  structure, shapes, one batch shape, dtype kinds, finiteness, value ranges.
+* ``env.check_params(params, batch_dims=None, *, finite=True) -> int``: the structural
+  part (and finiteness when concrete). ``reset``/``step`` call it with ``batch_dims=0``
+  at trace time, so params of another env or a batched field in an unbatched call fail
+  there, and jitted programs pay nothing.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
+import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -93,42 +105,162 @@ class Environment:
         k_prev, k_new = jax.random.split(key)
         return self.sample_params(k_prev), self.sample_params(k_new)
 
-    def check_params(self, params: Any, batch_dims: int | None = None) -> int:
+    def check_params(
+        self, params: Any, batch_dims: int | None = None, *, finite: bool = True
+    ) -> int:
         """Check that ``params`` has this env's structure; return the number of batch dims.
 
+        Compares against :meth:`default_params`: the same pytree (same fields), every
+        field of the reference shape behind one common batch shape (``batch_dims``
+        leading dims when given; 0 for the unbatched params ``reset``/``step`` see) and of
+        the reference dtype kind (float/int/bool). Values are checked to be finite
+        (``chex.assert_tree_all_finite``) when they are concrete and ``finite``; under
+        ``jit``/``vmap`` only the static part runs, at trace time, so ``reset``/``step``
+        call this with ``batch_dims=0, finite=False`` at no run-time cost.
+
+        Args:
+          params: an ``EnvParams`` pytree, batched or not.
+          batch_dims: required number of leading batch dims (None: any, but common).
+          finite: also check that concrete values are finite (a device-to-host copy).
+
+        Returns:
+          The number of leading batch dims.
+
         Raises:
-          EnvParamsError: with the offending field and the expected shape.
+          EnvParamsError: naming the offending field, its shape and the expected one.
         """
-        ref = self.default_params()
-        ref_leaves, ref_def = jax.tree_util.tree_flatten_with_path(ref)
+        ref_leaves = jax.tree_util.tree_flatten_with_path(self._ref_struct)[0]
         try:
-            leaves, tdef = jax.tree_util.tree_flatten_with_path(params)
-        except Exception as e:  # pragma: no cover - defensive
-            raise EnvParamsError(f"{self.name}: params are not a pytree: {e}") from e
-        if tdef != ref_def:
-            raise EnvParamsError(
-                f"{self.name}: params structure {tdef} does not match expected {ref_def}"
-            )
-        found = None
-        for (path, ref_leaf), (_, leaf) in zip(ref_leaves, leaves, strict=True):
-            rs, s = np.shape(ref_leaf), np.shape(leaf)
+            chex.assert_trees_all_equal_structs(params, self._ref_struct)
+        except (AssertionError, ValueError, TypeError):
+            raise EnvParamsError(self._structure_message(params)) from None
+        leaves = jax.tree_util.tree_leaves(params)
+        found: tuple[str, tuple] | None = None  # (first field, its batch shape)
+        for (path, ref), leaf in zip(ref_leaves, leaves, strict=True):
             name = jax.tree_util.keystr(path)
-            nb = len(s) - len(rs)
-            if nb < 0 or tuple(s[nb:]) != tuple(rs):
+            shape = tuple(np.shape(leaf))
+            nb = len(shape) - len(ref.shape) if batch_dims is None else batch_dims
+            batch = shape[:nb] if 0 <= nb <= len(shape) else None
+            try:
+                chex.assert_shape(leaf, (*(batch or ()), *ref.shape))
+                if batch is None:
+                    raise AssertionError
+            except AssertionError:
                 raise EnvParamsError(
-                    f"{self.name}: params field {name} has shape {s}, expected {rs} "
-                    "(optionally with leading batch dimensions)"
-                )
+                    self._shape_message(name, shape, ref.shape, batch_dims)
+                ) from None
             if found is None:
-                found = (nb, s[:nb])
-            elif (nb, s[:nb]) != found:
+                found = (name, batch)
+            elif batch != found[1]:
                 raise EnvParamsError(
-                    f"{self.name}: params field {name} has batch shape {s[:nb]}, "
-                    f"other fields have {found[1]}"
+                    f"{self.name}: params field {name} has batch shape {batch}, but field "
+                    f"{found[0]} has {found[1]} (all fields share one batch shape)"
                 )
-        nb = 0 if found is None else found[0]
-        if batch_dims is not None and nb != batch_dims:
-            raise EnvParamsError(
-                f"{self.name}: expected {batch_dims} batch dimension(s) in params, got {nb}"
+            dtype = np.dtype(leaf.dtype) if hasattr(leaf, "dtype") else np.result_type(leaf)
+            if _KIND.get(dtype.kind) != _KIND.get(ref.dtype.kind):
+                raise EnvParamsError(
+                    f"{self.name}: params field {name} has dtype {dtype}, "
+                    f"expected a {_KIND.get(ref.dtype.kind)} field like {ref.dtype}"
+                )
+        if finite and not any(isinstance(x, jax.core.Tracer) for x in leaves):
+            for (path, _), leaf in zip(ref_leaves, leaves, strict=True):
+                try:
+                    chex.assert_tree_all_finite(leaf)
+                except AssertionError:
+                    n_bad = int(np.size(leaf) - np.count_nonzero(np.isfinite(np.asarray(leaf))))
+                    raise EnvParamsError(
+                        f"{self.name}: params field {jax.tree_util.keystr(path)} has "
+                        f"{n_bad} non-finite value(s) (NaN or inf)"
+                    ) from None
+        return 0 if found is None else len(found[1])
+
+    def _shape_message(self, name: str, shape: tuple, ref: tuple, batch_dims: int | None) -> str:
+        msg = f"{self.name}: params field {name} has shape {shape}, expected {ref}"
+        if batch_dims is None:
+            return msg + " behind optional batch dims (params of another environment?)"
+        trailing_ok = len(shape) >= len(ref) and shape[len(shape) - len(ref) :] == ref
+        if trailing_ok:
+            got = len(shape) - len(ref)
+            return msg + (
+                f" behind {batch_dims} batch dim(s), but it has {got} batch dim(s)"
+                + (" (unbatched params expected: vmap over the batch)" if batch_dims == 0 else "")
             )
+        return msg + f" behind {batch_dims} batch dim(s) (params of another environment?)"
+
+    def _structure_message(self, params: Any) -> str:
+        """Which fields differ between ``params`` and this env's params (by path)."""
+        ref = self._ref_struct
+
+        def fields(tree):
+            return [
+                jax.tree_util.keystr(p) for p, _ in jax.tree_util.tree_flatten_with_path(tree)[0]
+            ]
+
+        want, got = fields(ref), fields(params)
+        parts = [
+            f"{self.name}: params of type {type(params).__name__} are not this env's "
+            f"{type(ref).__name__} (params of another environment?)"
+        ]
+        if missing := [f for f in want if f not in got]:
+            parts.append(f"missing fields {', '.join(missing)}")
+        if extra := [f for f in got if f not in want]:
+            parts.append(f"unexpected fields {', '.join(extra)}")
+        return "; ".join(parts)
+
+    def check_values(self, params: Any) -> None:
+        """Env-specific range checks on concrete (possibly batched) params; override.
+
+        Raises:
+          EnvParamsError: naming the field whose values are out of range.
+        """
+
+    def validate(self, params: Any, batch_dims: int | None = None) -> int:
+        """The Python-boundary check of params before compiling: call it on concrete
+        params, e.g. a sweep's ``[changes]``-batched (prev, new) params with
+        ``batch_dims=1``.
+
+        Runs :meth:`check_params` (structure, shapes, one common batch shape, dtype
+        kinds, finiteness) and :meth:`check_values` (the env's value ranges).
+
+        Args:
+          params: concrete ``EnvParams`` (not traced).
+          batch_dims: required number of leading batch dims (None: any).
+
+        Returns:
+          The number of leading batch dims.
+
+        Raises:
+          EnvParamsError: (a ``ValueError``) naming the offending field.
+        """
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(params)):
+            raise EnvParamsError(f"{self.name}: validate needs concrete params, got traced ones")
+        nb = self.check_params(params, batch_dims)
+        self.check_values(params)
         return nb
+
+    @functools.cached_property
+    def _ref_struct(self) -> Any:
+        return jax.eval_shape(self.default_params)
+
+
+# dtype kinds a params field may take, by the kind of its reference.
+_KIND = {"f": "float", "i": "integer", "u": "integer", "b": "bool"}
+
+
+def require(env: Environment, params: Any, field: str, ok, what: str) -> None:
+    """Raise :class:`EnvParamsError` unless ``ok(values)`` holds for every value of ``field``.
+
+    Args:
+      env: the environment (for the message).
+      params: concrete params, batched or not.
+      field: attribute name of the params field.
+      ok: ``np.ndarray -> bool array`` of the admissible values.
+      what: the admissible set in words, e.g. ``"> 0"``.
+    """
+    x = np.asarray(getattr(params, field))
+    bad = ~np.asarray(ok(x), bool)
+    if bad.any():
+        raise EnvParamsError(
+            f"{env.name}: params field .{field} must be {what}; got {x[bad].ravel()[:3].tolist()}"
+            f" ({int(bad.sum())} of {x.size} values)"
+        )

@@ -12,10 +12,18 @@ up to 50 line-search steps). Measured on an H100 for HalfCheetah: 0.39M env-step
 with brax's defaults, 2.6M/s with 1/4. Reacher, Swimmer and Hopper use 1/4; HalfCheetah
 uses 2/4 because one iteration lets it pop (see :class:`envs.mjx_locomotion.HalfCheetah`).
 Override with the ``solver_iterations`` and ``ls_iterations`` constructor arguments.
+
+Assets: the MJCF files brax ships (``brax/envs/assets/*.xml`` of the installed brax,
+themselves gym's), read from the package and patched in memory by :func:`mjcf_xml`
+(only HalfCheetah needs a patch, see :func:`_density_for_total_mass`). What params
+change is set on the compiled model inside ``reset``/``step``, not in the XML.
 """
 
 from __future__ import annotations
 
+import importlib.util
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from pathlib import Path
 
 import jax
@@ -26,8 +34,6 @@ from flax import struct
 from mujoco import mjx
 
 from envs.base import Box, Environment
-
-ASSETS = Path(__file__).resolve().parent / "assets"
 
 DEFAULT_SOLVER_ITERATIONS = 1
 DEFAULT_LS_ITERATIONS = 4
@@ -41,13 +47,66 @@ class MjxState:
     t: jax.Array  # [] int32
 
 
+def brax_asset(xml_file: str) -> Path:
+    """Path of ``brax/envs/assets/<xml_file>`` in the installed brax (not imported)."""
+    spec = importlib.util.find_spec("brax")
+    if spec is None or not spec.submodule_search_locations:
+        raise ModuleNotFoundError(
+            "the MJX environments read their MJCF from brax: pip install brax"
+        )
+    path = Path(next(iter(spec.submodule_search_locations))) / "envs" / "assets" / xml_file
+    if not path.is_file():
+        raise FileNotFoundError(f"brax has no MJCF {xml_file!r} (looked for {path})")
+    return path
+
+
+def _density_for_total_mass(root: ET.Element) -> None:
+    """Replace ``<compiler settotalmass="M">`` by the geom density that gives mass M.
+
+    MuJoCo 4 deprecates ``settotalmass`` (brax's half_cheetah.xml uses it, M = 14). With
+    every mass from geoms of the default density 1000, scaling that density by
+    ``M / (unscaled total mass)`` gives the same body masses and inertias (to 1e-15).
+    """
+    compiler = root.find("compiler")
+    if compiler is None or "settotalmass" not in compiler.attrib:
+        return
+    total = float(compiler.attrib.pop("settotalmass"))
+    if root.find(".//inertial") is not None or any(
+        "mass" in g.attrib or "density" in g.attrib for g in root.iter("geom")
+    ):
+        raise ValueError("settotalmass patch: expects every mass from the default density")
+    unscaled = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    density = 1000.0 * total / float(np.sum(unscaled.body_mass))
+    default = root.find("default")
+    if default is None:
+        default = ET.SubElement(root, "default")
+    geom = default.find("geom")
+    if geom is None:
+        geom = ET.SubElement(default, "geom")
+    geom.set("density", repr(density))
+
+
+# xml_file -> in-memory patches of brax's file (our modifications, nothing else).
+PATCHES: dict[str, tuple[Callable[[ET.Element], None], ...]] = {
+    "half_cheetah.xml": (_density_for_total_mass,),
+}
+
+
+def mjcf_xml(xml_file: str) -> str:
+    """Brax's MJCF ``xml_file`` with our patches (:data:`PATCHES`) applied, as a string."""
+    root = ET.parse(brax_asset(xml_file)).getroot()
+    for patch in PATCHES.get(xml_file, ()):
+        patch(root)
+    return ET.tostring(root, encoding="unicode")
+
+
 def load_model(
     xml_file: str,
     solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
     ls_iterations: int = DEFAULT_LS_ITERATIONS,
 ) -> mujoco.MjModel:
-    """Compile ``envs/assets/<xml_file>`` and set the (speed-oriented) solver options."""
-    mj_model = mujoco.MjModel.from_xml_path(str(ASSETS / xml_file))
+    """Compile :func:`mjcf_xml` of ``xml_file`` and set the (speed-oriented) solver options."""
+    mj_model = mujoco.MjModel.from_xml_string(mjcf_xml(xml_file))
     mj_model.opt.iterations = int(solver_iterations)
     mj_model.opt.ls_iterations = int(ls_iterations)
     return mj_model

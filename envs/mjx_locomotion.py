@@ -15,7 +15,9 @@ Done only at ``t >= horizon`` (100): no early termination (see :class:`Hopper`).
 | hopper      | hopper.xml       | 0.002    | 4        | 0.008 | 11  | 3   |
 | halfcheetah | half_cheetah.xml | 0.01     | 5        | 0.05  | 17  | 6   |
 
-Frame skips are gym's (= brax's ``n_frames``). Solver: Newton with
+Assets are read from the installed brax (:func:`envs.mjx_base.mjcf_xml`); HalfCheetah's
+``settotalmass="14"`` (deprecated in MuJoCo 4) is replaced in memory by the equivalent
+default geom density. Frame skips are gym's (= brax's ``n_frames``). Solver: Newton with
 ``opt.iterations / opt.ls_iterations`` = 1/4 for Swimmer and Hopper, 2/4 for
 HalfCheetah (brax's assets: 4-8 iterations, up to 50 line-search steps; H100
 HalfCheetah: 0.39M env-steps/s with brax's, 2.6M/s with 1/4).
@@ -29,6 +31,7 @@ import jax.numpy as jnp
 from flax import struct
 from mujoco import mjx
 
+from envs.base import require
 from envs.mjx_base import MjxEnv, MjxState
 
 V_GOAL_RANGE = (0.0, 2.0)
@@ -80,6 +83,10 @@ class VelocityEnv(MjxEnv):
         v = jax.random.uniform(key, minval=V_GOAL_RANGE[0], maxval=V_GOAL_RANGE[1])
         return self.default_params().replace(v_goal=v)
 
+    def check_values(self, params: VelocityParams) -> None:
+        """``ctrl_cost >= 0`` (any finite goal velocity is allowed)."""
+        require(self, params, "ctrl_cost", lambda x: x >= 0, ">= 0")
+
     def observe(self, data: mjx.Data) -> jax.Array:
         raise NotImplementedError
 
@@ -92,6 +99,7 @@ class VelocityEnv(MjxEnv):
         return qpos, qvel
 
     def reset(self, key: jax.Array, params: VelocityParams) -> tuple[jax.Array, MjxState]:
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         qpos, qvel = self.init_qpos_qvel(key)
         data = self.init_data(qpos, qvel)
         return self.observe(data), MjxState(data=data, t=jnp.int32(0))
@@ -100,6 +108,7 @@ class VelocityEnv(MjxEnv):
         return t >= self.horizon
 
     def step(self, key, state: MjxState, action: jax.Array, params: VelocityParams):
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         action = self.clip_action(action)
         model = self.model(params)
         x_before = state.data.qpos[0]

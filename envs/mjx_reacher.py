@@ -36,6 +36,7 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
+from envs.base import require
 from envs.mjx_base import MjxEnv, MjxState
 
 TARGET_DISC_RADIUS = 0.2
@@ -152,6 +153,13 @@ class Reacher(MjxEnv):
             )
         return p
 
+    def check_values(self, params: ReacherParams) -> None:
+        """Elbow range in (0, pi]; radius > 0; damping, armature, ctrl_cost >= 0."""
+        require(self, params, "elbow_range", lambda x: (x > 0) & (x <= np.pi), "in (0, pi]")
+        require(self, params, "link0_radius", lambda x: x > 0, "> 0")
+        for field in ("joint0_damping", "joint0_armature", "ctrl_cost"):
+            require(self, params, field, lambda x: x >= 0, ">= 0")
+
     def model(self, params: ReacherParams) -> mjx.Model:
         sys = self.sys
         mass, inertia = capsule_mass_inertia(params.link0_radius, self._half_length, self._density)
@@ -185,6 +193,7 @@ class Reacher(MjxEnv):
         return -jnp.linalg.norm(self.tip_to_target(data)), -params.ctrl_cost * jnp.sum(action**2)
 
     def reset(self, key: jax.Array, params: ReacherParams) -> tuple[jax.Array, MjxState]:
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         k_q, k_v = jax.random.split(key)
         qpos = jnp.concatenate(
             [
@@ -203,6 +212,7 @@ class Reacher(MjxEnv):
         return self.observe(data), MjxState(data=data, t=jnp.int32(0))
 
     def step(self, key, state: MjxState, action: jax.Array, params: ReacherParams):
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         action = self.clip_action(action)
         model = self.model(params)
         data = self.physics(model, state.data, action)

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from envs.base import Box, Environment
+from envs.base import Box, Environment, EnvParamsError, require
 
 PUDDLE_RADII = (0.10, 0.15, 0.20)
 MAX_SPEED = 0.1
@@ -145,7 +145,27 @@ class PointWorld(Environment):
         keys = jax.random.split(key, self.n_puddles)
         return jax.vmap(draw_one)(keys, p.puddle_radii)
 
+    def check_params(self, params, batch_dims: int | None = None, *, finite: bool = True) -> int:
+        """:meth:`Environment.check_params`, first naming a wrong number of puddles."""
+        if isinstance(params, PointParams) and np.ndim(params.puddle_centers) >= 2:
+            n = np.shape(params.puddle_centers)[-2]
+            if n != self.n_puddles:
+                raise EnvParamsError(
+                    f"{self.name}: params field .puddle_centers holds {n} puddle(s), this env "
+                    f"has {self.n_puddles} (params of another point world?)"
+                )
+        return super().check_params(params, batch_dims, finite=finite)
+
+    def check_values(self, params: PointParams) -> None:
+        """Radii > 0; costs and tolerance >= 0; the two switches 0 or 1."""
+        require(self, params, "puddle_radii", lambda x: x > 0, "> 0")
+        for field in ("ctrl_cost", "puddle_penalty", "goal_tolerance"):
+            require(self, params, field, lambda x: x >= 0, ">= 0")
+        for field in ("squared_distance", "square_goal_test"):
+            require(self, params, field, lambda x: (x == 0) | (x == 1), "0.0 or 1.0")
+
     def reset(self, key: jax.Array, params: PointParams) -> tuple[jax.Array, PointState]:
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         state = PointState(pos=params.start.astype(jnp.float32), t=jnp.int32(0))
         return state.pos, state
 
@@ -154,6 +174,7 @@ class PointWorld(Environment):
         return jnp.where(params.squared_distance > 0.5, d**2, d)
 
     def step(self, key, state: PointState, action: jax.Array, params: PointParams):
+        self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
         action = jnp.clip(action, -MAX_SPEED, MAX_SPEED)
         proposal = state.pos + action
         hit = puddle_hit(proposal, params)

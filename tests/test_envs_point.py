@@ -142,3 +142,77 @@ def test_wrong_param_shapes_raise_clear_error():
         env.check_params(bad)
     with pytest.raises(envs.EnvParamsError, match="batch"):
         env.check_params(env.default_params(), batch_dims=1)
+
+
+# -- params validation (issue 10, item 5) ---------------------------------------
+
+
+def test_params_of_another_point_world_are_refused():
+    nav1, nav2 = envs.make("nav-I"), envs.make("nav-II")
+    p2 = nav2.default_params()
+    with pytest.raises(envs.EnvParamsError, match=r"puddle_centers holds 3 puddle\(s\).* has 0"):
+        nav1.validate(p2)
+    _, s = nav1.reset(jax.random.key(0), nav1.default_params())
+    with pytest.raises(envs.EnvParamsError, match="puddle_centers"):
+        jax.jit(nav1.step)(jax.random.key(0), s, jnp.zeros(2), p2)
+    with pytest.raises(envs.EnvParamsError, match="puddle_centers"):
+        nav1.reset(jax.random.key(0), p2)
+
+
+def test_params_of_another_env_type_name_the_fields():
+    env = envs.make("nav-I")
+    with pytest.raises(envs.EnvParamsError, match=r"not this env's PointParams.*missing fields"):
+        env.validate({"v_goal": jnp.float32(1.0), "ctrl_cost": jnp.float32(0.05)})
+    p = env.default_params()
+    with pytest.raises(envs.EnvParamsError, match="PointParams"):
+        env.validate((p.start, p.goal))
+
+
+def test_batched_goal_in_an_unbatched_step_is_refused():
+    env = envs.make("nav-I")
+    p = env.default_params().replace(goal=jnp.zeros((4, 2)))
+    _, s = env.reset(jax.random.key(0), env.default_params())
+    for step in (env.step, jax.jit(env.step)):
+        with pytest.raises(envs.EnvParamsError, match=r"\.goal has shape \(4, 2\).*1 batch dim"):
+            step(jax.random.key(0), s, jnp.zeros(2), p)
+    # A batch of 4 goals alone (other fields unbatched) is not a batch of params either.
+    with pytest.raises(envs.EnvParamsError, match=r"batch shape"):
+        env.validate(p)
+    with pytest.raises(envs.EnvParamsError, match=r"\.goal has shape \(4, 2\)"):
+        env.validate(p, batch_dims=0)
+
+
+def test_vmapped_step_sees_unbatched_params_and_passes():
+    env = envs.make("nav-III")
+    params = jax.vmap(env.sample_params)(jax.random.split(jax.random.key(0), 4))
+    assert env.validate(params, batch_dims=1) == 1
+    _, s = jax.vmap(env.reset)(jax.random.split(jax.random.key(1), 4), params)
+    r = jax.jit(jax.vmap(env.step, (None, 0, None, 0)))(
+        jax.random.key(0), s, jnp.full(2, 0.05), params
+    )[2]
+    assert r.shape == (4,)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_params_are_refused(bad):
+    env = envs.make("nav-III")
+    params = jax.vmap(env.sample_params)(jax.random.split(jax.random.key(0), 3))
+    p = params.replace(goal=params.goal.at[1, 0].set(bad))
+    with pytest.raises(envs.EnvParamsError, match=r"\.goal has 1 non-finite"):
+        env.validate(p, batch_dims=1)
+    with pytest.raises(envs.EnvParamsError, match=r"\.ctrl_cost has 1 non-finite"):
+        env.check_params(env.default_params().replace(ctrl_cost=jnp.float32(bad)))
+
+
+def test_out_of_range_values_and_dtypes_are_refused():
+    env = envs.make("nav-II")
+    p = env.default_params()
+    with pytest.raises(envs.EnvParamsError, match=r"\.puddle_radii must be > 0"):
+        env.validate(p.replace(puddle_radii=jnp.array([0.1, -0.1, 0.2])))
+    with pytest.raises(envs.EnvParamsError, match=r"\.square_goal_test must be 0.0 or 1.0"):
+        env.validate(p.replace(square_goal_test=jnp.float32(0.7)))
+    with pytest.raises(envs.EnvParamsError, match=r"\.goal has dtype int32"):
+        env.validate(p.replace(goal=jnp.array([1, 1], jnp.int32)))
+    with pytest.raises(envs.EnvParamsError, match="concrete"):
+        jax.jit(env.validate)(p)
+    assert env.validate(p) == 0

@@ -8,6 +8,7 @@ they can on its outputs; the rest needs no physics. Longer rollouts are ``slow``
 import functools
 import subprocess
 import sys
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -17,8 +18,7 @@ import pytest
 from mujoco import mjx
 
 import envs
-from envs import mjx_locomotion, mjx_reacher
-from envs.mjx_base import ASSETS
+from envs import mjx_base, mjx_locomotion, mjx_reacher
 
 REACHERS = ["reacher-I", "reacher-II", "reacher-III"]
 LOCOMOTION = ["swimmer", "hopper", "halfcheetah"]
@@ -187,7 +187,7 @@ def test_velocity_reward_formula():
 
 
 def _compiled_reacher(radius, elbow, damping, armature) -> mujoco.MjModel:
-    spec = mujoco.MjSpec.from_file(str(ASSETS / "reacher.xml"))
+    spec = mujoco.MjSpec.from_string(mjx_base.mjcf_xml("reacher.xml"))
     spec.geom("link0").size[0] = radius
     spec.joint("joint1").range = [-elbow, elbow]
     j0 = spec.joint("joint0")
@@ -226,13 +226,51 @@ def test_reacher_type2_physics_match_mujoco_compiled_model(radius):
 
 def test_capsule_formula_is_mujocos():
     for r in (0.004, 0.02):
-        spec = mujoco.MjSpec.from_file(str(ASSETS / "reacher.xml"))
+        spec = mujoco.MjSpec.from_string(mjx_base.mjcf_xml("reacher.xml"))
         spec.geom("link0").size[0] = r
         ref = spec.compile()
         b = ref.body("body0").id
         mass, inertia = mjx_reacher.capsule_mass_inertia(jnp.float32(r), 0.05, 1000.0)
         np.testing.assert_allclose(mass, ref.body_mass[b], rtol=1e-5)
         np.testing.assert_allclose(inertia, ref.body_inertia[b], rtol=1e-5)
+
+
+XML_FILES = ["half_cheetah.xml", "hopper.xml", "reacher.xml", "swimmer.xml"]
+
+
+@pytest.mark.parametrize("xml_file", XML_FILES)
+def test_mjcf_is_brax_installed_file_patched_only_where_listed(xml_file):
+    """The MJCF comes from the installed brax; only PATCHES change it, physics kept."""
+    path = mjx_base.brax_asset(xml_file)
+    assert "site-packages" in str(path) or "brax" in path.parts
+    ours = mjx_base.load_model(xml_file, 1, 4)
+    theirs = mujoco.MjModel.from_xml_path(str(path))  # half_cheetah: settotalmass, warns
+    assert (ours.nbody, ours.nq, ours.nu) == (theirs.nbody, theirs.nq, theirs.nu)
+    for field in (
+        "body_mass",
+        "body_inertia",
+        "body_pos",
+        "geom_size",
+        "jnt_range",
+        "dof_damping",
+        "dof_armature",
+        "actuator_gear",
+        "qpos0",
+    ):
+        np.testing.assert_allclose(
+            getattr(ours, field), getattr(theirs, field), rtol=1e-12, atol=1e-12, err_msg=field
+        )
+    assert ours.opt.timestep == theirs.opt.timestep
+    if xml_file not in mjx_base.PATCHES:
+        assert mjx_base.mjcf_xml(xml_file).count("<geom") == path.read_text().count("<geom")
+    else:
+        assert "settotalmass" in path.read_text() and "settotalmass" not in mjx_base.mjcf_xml(
+            xml_file
+        )
+
+
+def test_no_copied_assets_in_the_package():
+    assert not list((Path(envs.__file__).parent).glob("**/*.xml"))
 
 
 def _samples(name, n=4000):
@@ -361,3 +399,24 @@ def test_hopper_optional_termination():
     done, healthy = jax.jit(jax.vmap(episode))(jax.random.split(jax.random.key(0), 8))
     np.testing.assert_array_equal(done[:, :-1], ~healthy[:, :-1])
     assert bool((~healthy).any())  # random torques of a 200-gear hopper make it fall
+
+
+def test_params_validation_names_the_field():
+    reacher, hopper = make("reacher-III"), make("hopper")
+    p = reacher.default_params()
+    with pytest.raises(envs.EnvParamsError, match="not this env's ReacherParams.*missing fields"):
+        reacher.validate(hopper.default_params())
+    with pytest.raises(envs.EnvParamsError, match=r"\.target has 1 non-finite"):
+        reacher.validate(p.replace(target=jnp.array([jnp.nan, 0.0])))
+    with pytest.raises(envs.EnvParamsError, match=r"\.link0_radius must be > 0"):
+        reacher.validate(_stack(p, p.replace(link0_radius=jnp.float32(0.0))), batch_dims=1)
+    with pytest.raises(envs.EnvParamsError, match=r"\.elbow_range must be in \(0, pi\]"):
+        reacher.validate(p.replace(elbow_range=jnp.float32(4.0)))
+    with pytest.raises(envs.EnvParamsError, match=r"\.target has shape \(4, 2\)"):
+        jax.jit(reacher.reset)(jax.random.key(0), p.replace(target=jnp.zeros((4, 2))))
+    hp = hopper.default_params()
+    with pytest.raises(envs.EnvParamsError, match=r"\.ctrl_cost must be >= 0"):
+        hopper.validate(hp.replace(ctrl_cost=jnp.float32(-0.1)))
+    with pytest.raises(envs.EnvParamsError, match=r"\.v_goal has shape \(3,\)"):
+        jax.jit(hopper.reset)(jax.random.key(0), hp.replace(v_goal=jnp.zeros(3)))
+    assert reacher.validate(p) == 0 and hopper.validate(_stack(hp, hp), batch_dims=1) == 1
