@@ -202,6 +202,28 @@ def _maybe_distributed(args):
         import jax
 
         jax.distributed.initialize()
+    _compilation_cache()
+
+
+def _compilation_cache() -> None:
+    """Persistent XLA compilation cache, on by default: a rerun of the same sweep skips
+    its compiles. Folder: $IRLJAX_CACHE_DIR, else $XDG_CACHE_HOME/irljax/jax, else
+    ~/.cache/irljax/jax; IRLJAX_NO_CACHE=1 turns it off. JAX's own
+    JAX_COMPILATION_CACHE_DIR, when set, wins."""
+    import os
+
+    if os.environ.get("IRLJAX_NO_CACHE") or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return
+    import jax
+
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    path = os.environ.get("IRLJAX_CACHE_DIR") or os.path.join(base, "irljax", "jax")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return  # an unwritable home: run without a cache
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
 def cmd_bench(args) -> int:

@@ -644,6 +644,9 @@ def run_suite(
     t_start = time.time()
     with _lock(plan.out):
         prev, new = profile_change_params(suite)
+        env = make_env(suite.env)
+        env.validate(prev, batch_dims=1)  # clear errors before anything is compiled
+        env.validate(new, batch_dims=1)
         theta_prev, pre_returns, pre_seconds = _pretrain(plan, prev, progress)
         gathered, computed, seconds = _adapt(plan, new, theta_prev, progress)
         summary = _summarise(
