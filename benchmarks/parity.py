@@ -72,10 +72,12 @@ def demo_params(t: str):
     return env_with_overrides(prev, ov), env_with_overrides(nxt, ov)
 
 
-def run_type(t: str, seeds: int, seed: int = 0) -> dict:
+def run_type(t: str, seeds: int, seed: int = 0, params=None) -> dict:
+    """The public-code profile's six methods on one change: ``params`` (prev, new), by
+    default the authors' demo of Type ``t``; one fresh pretraining per seed."""
     env_name, _, _, _, iters = DEMOS[t]
     prof = P.get_profile("public-code")
-    prev, new = demo_params(t)
+    prev, new = demo_params(t) if params is None else params
     pre_len = P.pretrain_iterations(prof, env_name)
     cfg = TrainConfig(env=env_name, iterations=iters, batch_episodes=20)
     pre_cfg = cfg.replace(iterations=pre_len)
@@ -115,13 +117,31 @@ def run_type(t: str, seeds: int, seed: int = 0) -> dict:
     }
 
 
-def compare(ours: dict, authors: dict) -> list[dict]:
+def our_change_params(t: str, change: int):
+    """Change ``change`` of our sampler (suite seed 0) under the public-code profile."""
+    from irljax.suites import get_suite
+    from irljax.sweep import change_params
+
+    env_name = DEMOS[t][0]
+    prev, new = change_params(get_suite(env_name, changes=change + 1))
+    ov = P.env_overrides(P.get_profile("public-code"), env_name)
+    pick = lambda tree: jax.tree.map(lambda x: x[change], tree)  # noqa: E731
+    return env_with_overrides(pick(prev), ov), env_with_overrides(pick(new), ov)
+
+
+def compare(ours: dict, authors: dict, theirs_of=None) -> list[dict]:
+    """Rows of (ours - theirs); ``theirs_of(key, method) -> their mean`` (default: the
+    stored demo of Type ``key``)."""
+    if theirs_of is None:
+
+        def theirs_of(key, m):
+            return authors["demos"][DEMOS[key][1]][METHODS[m]]["mean"]
+
     rows = []
     for t, res in ours.items():
-        folder = DEMOS[t][1]
-        for m, theirs_name in METHODS.items():
+        for m in METHODS:
             o = res["methods"][m]
-            a = authors["demos"][folder][theirs_name]["mean"]
+            a = theirs_of(t, m)
             z = (o["mean"] - a) / max(o["se"], 1e-9)
             # Their stored number is ONE trial: compare it with the spread of one of our
             # seeds too (a prediction interval: sd * sqrt(1 + 1/n)).
@@ -165,6 +185,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--out", default="benchmarks/results/parity")
     ap.add_argument("--authors", default=str(ROOT / "benchmarks/parity/authors_demos.json"))
+    ap.add_argument(
+        "--our-changes",
+        action="store_true",
+        help="instead of the demos: the changes of our sampler that the authors' code was "
+        "run on (benchmarks/parity/authors_changes.json)",
+    )
     a = ap.parse_args(argv)
     types = [t.strip() for t in a.types.split(",") if t.strip()]
     bad = [t for t in types if t not in DEMOS]
@@ -172,14 +198,30 @@ def main(argv=None) -> int:
         ap.error(f"unknown type(s) {bad}; valid: {', '.join(DEMOS)}")
     if a.seeds < 2:
         ap.error("--seeds must be >= 2 (a standard error needs two)")
-    authors = json.loads(pathlib.Path(a.authors).read_text())
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     ours = {}
-    for t in types:
-        ours[t] = run_type(t, a.seeds)
-        print(f"Type {t}: {ours[t]['wall_seconds']:.1f}s", flush=True)
-    rows = compare(ours, authors)
+    if a.our_changes:
+        data = json.loads((ROOT / "benchmarks/parity/authors_changes.json").read_text())
+        theirs = {}
+        for c in data["changes"]:
+            if c["type"] not in types or not all(m_ in c.get("methods", {}) for m_ in ("random",)):
+                continue
+            key = f"{c['type']}-{c['change']}"
+            if any(METHODS[m] not in c["methods"] for m in METHODS):
+                continue
+            ours[key] = run_type(
+                c["type"], a.seeds, params=our_change_params(c["type"], c["change"])
+            )
+            theirs[key] = {m: c["methods"][METHODS[m]]["mean"] for m in METHODS}
+            print(f"{key}: {ours[key]['wall_seconds']:.1f}s", flush=True)
+        rows = compare(ours, None, lambda k, m: theirs[k][m])
+    else:
+        authors = json.loads(pathlib.Path(a.authors).read_text())
+        for t in types:
+            ours[t] = run_type(t, a.seeds)
+            print(f"Type {t}: {ours[t]['wall_seconds']:.1f}s", flush=True)
+        rows = compare(ours, authors)
     meta = {
         "command": "python benchmarks/parity.py " + " ".join(argv or sys.argv[1:]),
         "device": jax.devices()[0].device_kind,
