@@ -172,9 +172,10 @@ def _overrides(args):
 
 def _validate(suites, method_ov, config_ov, out=None, changes=None):
     """Build everything that can fail on bad input, without compiling."""
-    from irljax.sweep import method_table, train_config
+    from irljax.sweep import check_memory, method_table, train_config
 
     for s in suites:
+        check_memory(s)
         train_config(s, **config_ov)
         train_config(s, pretrain=True, **config_ov)
         method_table(s, method_ov)
@@ -293,6 +294,7 @@ def cmd_fig4(args) -> int:
     from envs.render import figure4
 
     out = pathlib.Path(args.out)
+    _check_out(out.parent)
     out.parent.mkdir(parents=True, exist_ok=True)
     print(figure4(str(out), seed=args.seed))
     return 0

@@ -448,12 +448,36 @@ class _Plan:
     method_overrides: dict | None = None
 
 
+def host_bytes_needed(suite: Suite) -> int:
+    """Host memory a suite's results need: per run and iteration the recorded fields
+    (4 bytes each) and the tidy table (about 100 bytes a row), plus the run index."""
+    per_iteration = 4 * len(RESULT_FIELDS) + 100
+    return suite.runs * (suite.iterations * per_iteration + 64)
+
+
+def check_memory(suite: Suite, fraction: float = 0.8) -> None:
+    """Refuse, before anything is allocated, a suite whose results cannot fit in memory."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return
+    need = host_bytes_needed(suite)
+    if need > fraction * total:
+        raise ValueError(
+            f"{suite.name}: {suite.runs} runs x {suite.iterations} iterations need about "
+            f"{need / 2**30:.1f} GiB of host memory for their results; this machine has "
+            f"{total / 2**30:.1f} GiB. Use fewer --changes/--seeds/methods/profiles, or run "
+            "changes separately with `irljax run SUITE --change I`."
+        )
+
+
 def plan_suite(
     suite, out, chunk_size, method_overrides, config_overrides, changes_subset, devices
 ) -> _Plan:
     """Everything that can fail on bad input, checked before anything is compiled."""
     out = pathlib.Path(out)
     config_overrides = config_overrides or {}
+    check_memory(suite)
     cfg = train_config(suite, **config_overrides)
     pre_cfg = train_config(suite, pretrain=True, **config_overrides)
     vs = variants(suite, method_overrides)
@@ -521,39 +545,61 @@ def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, 
 
 
 def _pretrain(plan: _Plan, prev, progress: bool):
-    """Phase 1: one pretrained policy per (profile, change), one program."""
+    """Phase 1: one pretrained policy per (profile, change) that some run needs, one
+    program. Returns policies and curves for every row of :func:`profile_change_params`
+    (rows no run needs, e.g. other changes under ``--change``, stay zero)."""
     suite, c = plan.suite, plan.suite.changes
-    path = plan.out / "pretrain"
+    rows = len(suite.profiles) * c
+    needed = np.unique(plan.index["pc"])
+    path = plan.out / f"pretrain{plan.tag}"
     if exists(path):
         pre = load_tree(path, "pretrained policies")
-        if np.asarray(pre["avg_return"]).shape[0] != len(suite.profiles) * c:
-            raise CheckpointError(f"pretrained policies at {path} have the wrong shape")
+        want = jax.tree.map(lambda x: (rows,) + tuple(x.shape), init_policy_shapes(plan.cfg))
+        got = jax.tree.map(lambda x: tuple(np.shape(x)), pre.get("params"))
+        ret_shape = np.shape(pre.get("avg_return"))
+        if got != want or ret_shape != (rows, plan.pre_cfg.iterations):
+            raise CheckpointError(
+                f"pretrained policies at {path} do not have the shapes this run needs "
+                f"(policies {got} vs {want}; curves {ret_shape} vs "
+                f"{(rows, plan.pre_cfg.iterations)}); the folder is damaged or from another "
+                "run. Move it away (it is not deleted automatically) and run again."
+            )
         return pre["params"], np.asarray(pre["avg_return"]), 0.0
-    n = len(suite.profiles) * c
+    n = needed.size
     dummy = init_policy_shapes(plan.cfg)
     keys = pretrain_keys(suite)
     chunk = min(plan.batch, int(math.ceil(n / plan.mesh.devices.size) * plan.mesh.devices.size))
     if progress:
         print(
-            f"[{suite.name}] pretraining {n} policies ({c} changes x {len(suite.profiles)} "
-            f"profiles, up to {plan.pre_cfg.iterations} iterations) ...",
+            f"[{suite.name}] pretraining {n} policies ({len(suite.profiles)} profiles, up to "
+            f"{plan.pre_cfg.iterations} iterations) ...",
             flush=True,
         )
 
     def args_for(sel):
+        r = needed[sel]
         return (
-            keys[sel % c],
-            _take(prev, sel),
+            keys[r % c],
+            _take(prev, r),
             _broadcast(dummy, len(sel)),
-            _take(plan.scratch, sel // c),
+            _take(plan.scratch, r // c),
         )
 
     fn = sharded_vmap(make_adapt(plan.pre_cfg), plan.mesh)
     bar = _progress(math.ceil(n / chunk), f"{suite.name} pretrain", progress)
     outs, _, seconds = _chunked(fn, plan.mesh, n, chunk, args_for, bar=bar)
     bar.close()
-    theta = jax.tree.map(lambda *xs: np.concatenate(xs), *[o[0] for o in outs])
-    returns = np.concatenate([np.asarray(o[1].avg_return) for o in outs])
+    part = jax.tree.map(lambda *xs: np.concatenate(xs), *[o[0] for o in outs])
+    part_ret = np.concatenate([np.asarray(o[1].avg_return) for o in outs])
+
+    def scatter(x):
+        full = np.zeros((rows,) + x.shape[1:], x.dtype)
+        full[needed] = x
+        return full
+
+    theta = jax.tree.map(scatter, part)
+    returns = np.full((rows, part_ret.shape[1]), np.nan, part_ret.dtype)
+    returns[needed] = part_ret
     save_tree(path, {"params": theta, "avg_return": returns})
     return theta, returns, seconds
 
@@ -681,7 +727,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     horizon = cfg.horizon or make_env(cfg.env).horizon
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
-    final = pre_returns[:, -10:]
+    final = pre_returns[np.unique(plan.index["pc"]), -10:]
     pre_ok = np.isfinite(final).all(axis=1)
     dev = plan.mesh.devices.flat[0]
     summary = {
@@ -715,8 +761,13 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "pretrain_nonfinite_policies": int((~pre_ok).sum()),
         "pretrain_final_return_mean": float(final[pre_ok].mean()) if pre_ok.any() else None,
         "pretrain_final_return_by_profile": {
-            p: float(np.nanmean(final[i * plan.suite.changes : (i + 1) * plan.suite.changes]))
+            p: float(
+                np.nanmean(pre_returns[i * plan.suite.changes : (i + 1) * plan.suite.changes, -10:])
+            )
             for i, p in enumerate(plan.suite.profiles)
+            if np.isfinite(
+                pre_returns[i * plan.suite.changes : (i + 1) * plan.suite.changes, -10:]
+            ).any()
         },
         "target_eval_iterations": cfg.target_eval_iterations,
     }
