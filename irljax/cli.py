@@ -90,6 +90,15 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         "--set adam=0 (keys: MethodParams fields)",
     )
     g.add_argument(
+        "--env-set",
+        action="append",
+        type=_kv,
+        default=[],
+        metavar="KEY=VALUE",
+        help="set an environment parameter for every change and profile, e.g. "
+        "--env-set released_reward=1 (hopper) --env-set ctrl_cost=0.1 (keys: EnvParams fields)",
+    )
+    g.add_argument(
         "--config",
         action="append",
         type=_kv,
@@ -170,6 +179,23 @@ def _overrides(args):
     return method_ov, config_ov
 
 
+def _env_overrides(args, suites) -> dict:
+    """--env-set KEY=VALUE as numbers; unknown fields are clear errors before compiling."""
+    out = {}
+    for k, v in getattr(args, "env_set", []):
+        try:
+            out[k] = float(v)
+        except ValueError as e:
+            raise ValueError(f"--env-set {k}: expected a number, got {v!r}") from e
+    if out:
+        from irljax.sweep import env_with_overrides
+        from irljax.train import make_env
+
+        for s in suites:
+            env_with_overrides(make_env(s.env).default_params(), out)
+    return out
+
+
 def _validate(suites, method_ov, config_ov, out=None, changes=None):
     """Build everything that can fail on bad input, without compiling."""
     from irljax.sweep import check_memory, method_table, train_config
@@ -236,6 +262,7 @@ def cmd_bench(args) -> int:
     # before anything touches a JAX backend
     _maybe_distributed(args)
     _validate(suites, method_ov, config_ov, out=args.out)
+    env_ov = _env_overrides(args, suites)
     root = pathlib.Path(args.out)
     for s in suites:
         run_suite(
@@ -246,6 +273,7 @@ def cmd_bench(args) -> int:
             config_overrides=config_ov,
             progress=not args.quiet,
             measure_latency=not args.no_latency,
+            env_overrides=env_ov,
         )
     from irljax.report import write_report
 
@@ -264,6 +292,7 @@ def cmd_run(args) -> int:
     out = pathlib.Path(args.out or f"results/{suite.name}")
     changes = None if args.change is None else [args.change]
     _validate([suite], method_ov, config_ov, out=out, changes=changes)
+    env_ov = _env_overrides(args, [suite])
     run_suite(
         suite,
         out,
@@ -273,6 +302,7 @@ def cmd_run(args) -> int:
         changes_subset=changes,
         progress=not args.quiet,
         measure_latency=not args.no_latency,
+        env_overrides=env_ov,
     )
     from irljax.report import write_report
 

@@ -78,6 +78,9 @@ class MethodParams:
       active_iterations: iterations n >= this make no update (a run of J iterations
         then returns the policy after ``active_iterations`` updates; how profiles with
         different pretraining lengths share one pretraining program).
+      iw_invert: the public code's IW direction (main.py IW_INV): 1.0 weights
+        ``max_j m_j - m_i`` (its default, for negative rewards), 0.0 weights ``m_i``
+        (its Hopper setting). Used by WEIGHT_IW_REFERENCE only.
     """
 
     init_from_pretrained: jax.Array
@@ -107,6 +110,7 @@ class MethodParams:
     xavier_init: jax.Array
     init_log_std: jax.Array
     active_iterations: jax.Array
+    iw_invert: jax.Array
 
 
 # The base learner's numbers: a profile sets them for every method, and pretraining
@@ -154,13 +158,14 @@ BASE = dict(
     xavier_init=0.0,
     init_log_std=0.0,
     active_iterations=float("inf"),
+    iw_invert=1.0,
 )
 _KIND_RANGES = {
     "relax_kind": (RELAX_UNIFORM, RELAX_MIXTURE),
     "ratio_kind": (RATIO_TRUNCATED, RATIO_PER_DECISION),
     "weight_kind": (WEIGHT_NONE, WEIGHT_RWR3),
 }
-_FLAG_FIELDS = ("adam", "tanh_mean", "normalize_actions", "xavier_init", "baseline")
+_FLAG_FIELDS = ("adam", "tanh_mean", "normalize_actions", "xavier_init", "baseline", "iw_invert")
 
 
 SUITE_KINDS = ("navigation", "mujoco-reacher", "mujoco")
@@ -508,11 +513,12 @@ def importance_weights(returns: jax.Array, u: jax.Array, w_lo, w_hi) -> jax.Arra
     return jnp.clip(w, w_lo, w_hi)
 
 
-def reference_weights(rtg_time_mean: jax.Array) -> jax.Array:
+def reference_weights(rtg_time_mean: jax.Array, invert=1.0) -> jax.Array:
     """The public code's IW: ``zscore(max_j m_j - m_i)`` shifted to min 0, where m_i is
     the time-mean of the discounted reward-to-go. With negative rewards the BEST
-    episode gets weight 0 (the opposite of the paper's text); kept as published."""
-    w = rtg_time_mean.max() - rtg_time_mean
+    episode gets weight 0 (the opposite of the paper's text); kept as published.
+    ``invert`` 0 gives its Hopper setting (IW_INV False): ``zscore(m_i)`` shifted to 0."""
+    w = jnp.where(invert > 0.5, rtg_time_mean.max() - rtg_time_mean, rtg_time_mean)
     w = (w - w.mean()) / (w.std() + 1e-8)
     return w - w.min()
 
@@ -567,7 +573,7 @@ def learning_signal(
     rtg_mean = (rtg * mask).sum(-1) / jnp.maximum(mask.sum(-1), 1.0)
     w = jnp.select(
         [kind == WEIGHT_IW, kind == WEIGHT_IW_REFERENCE],
-        [iw, reference_weights(rtg_mean)],
+        [iw, reference_weights(rtg_mean, method.iw_invert)],
         jnp.ones_like(returns),
     )
     b = method.baseline * (rtg * mask).sum(0) / jnp.maximum(mask.sum(0), 1.0)  # [T]

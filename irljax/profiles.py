@@ -224,36 +224,83 @@ def _navigation(name: str) -> Profile:
 
 
 # -- MuJoCo (Tables IV, V) -------------------------------------------------------
+# The authors' scripts (reacher_v*.sh, swimmer.sh, hopper.sh, cheetah.sh): pretraining
+# iterations. HalfCheetah's 2000 is capped at 500 here (SPEC s.9: 2000 x 20 changes x 4
+# profiles is hours of GPU); the cap is stated wherever its numbers are reported.
+_MUJOCO_PRETRAIN = {
+    "reacher-I": 500,
+    "reacher-II": 500,
+    "reacher-III": 500,
+    "swimmer": 100,
+    "hopper": 500,
+    "halfcheetah": 500,
+}
+_MODERN_MUJOCO_PRETRAIN = {
+    "reacher-I": 500,
+    "reacher-II": 500,
+    "reacher-III": 500,
+    "*": 300,
+}
+
+
 def _mujoco(name: str, suite_kind: str) -> Profile:
-    """MuJoCo suites: the learner values of SPEC section 9 (issue 11 widens this)."""
+    """MuJoCo suites (SPEC section 9): REINFORCE on Reacher, TRPO on locomotion."""
     base = _navigation(name)
-    learner = dict(base.learner, normalize_actions=1.0)
-    sources = dict(base.sources)
-    sources["normalize_actions"] = "MuJoCo action boxes are [-1, 1] (or close): normalised"
-    if name == "public-code":
-        learner.update(max_kl=1e-3)
-        sources["max_kl"] = "algorithms/trpo.py: max_kl 1e-3"
+    learner = dict(base.learner)
+    sources = {k: v for k, v in base.sources.items() if k not in ("goal test", "ctrl_cost")}
+    learner["normalize_actions"] = 1.0 if name == "modern" else 0.0
+    sources["normalize_actions"] = (
+        "MuJoCo action boxes are [-1, 1]: raw and normalised actions coincide"
+    )
+    sources["relaxed_episodes"] = "paper Sec. IV-C: k = 200 burn-in episodes, m = 50"
+    sources["pretrain_iterations"] = (
+        "the authors' scripts: Reacher 500, Swimmer 100, Hopper 500, HalfCheetah 2000 "
+        "(capped at 500 here)"
+        if name != "modern"
+        else "ours: Reacher 500, locomotion 300"
+    )
+    pretrain = _MUJOCO_PRETRAIN if name != "modern" else _MODERN_MUJOCO_PRETRAIN
+    env: dict = {}
+    if name in ("paper", "corrected"):
+        learner["max_kl"] = 1e-3
+        sources["max_kl"] = "paper silent on TRPO's step; the authors' trpo.py: max_kl 1e-3"
+        methods = {k: dict(ratio_clip=INF) for k in ("proposed", "pr", "pr+iw", "prpg")}
+        if name == "corrected":
+            methods.update({k: dict(_CORRECTED_RELAX) for k in ("proposed", "pr", "pr+iw")})
+            methods["prpg"] = dict(ratio_kind=M.RATIO_PER_DECISION, ratio_clip=INF)
+        table = {"*": methods}
+    elif name == "public-code":
+        learner["max_kl"] = 1e-3
+        sources["max_kl"] = "algorithms/trpo.py: max_kl 1e-3, cg_iters 10, cg_damping 1e-2"
+        ref = dict(relaxed_episodes=0.0, weight_kind=M.WEIGHT_IW_REFERENCE)
         methods = {
-            "proposed": dict(relaxed_episodes=0.0, weight_kind=M.WEIGHT_IW_REFERENCE),
+            "proposed": ref,
+            "pr+iw": ref,
             "pr": dict(relaxed_episodes=0.0),
             "iw": dict(weight_kind=M.WEIGHT_IW_REFERENCE),
             "prpg": dict(ratio_kind=M.RATIO_REFERENCE),
         }
+        hopper = {k: dict(v, iw_invert=0.0) for k, v in methods.items() if "weight_kind" in v}
+        table = {"*": methods, "hopper": {**methods, **hopper}}
         sources["relaxed_episodes"] = "main.py: RELAX_ITERS = 0 on every MuJoCo task"
-    elif name == "corrected":
-        methods = {k: dict(_CORRECTED_RELAX) for k in ("proposed", "pr", "pr+iw")}
-    else:
+        sources["weight_kind"] = "trpo.py / reinforce.py: the reference IW; IW_INV False on Hopper"
+        sources["prpg"] = "main.py: NU 0.5 on locomotion, 0.8 on Reacher; RMAX 200"
+        env = {
+            "reacher-II": dict(ctrl_cost=1.0),
+            "reacher-III": dict(ctrl_cost=1.0),
+            "reacher-II-wide": dict(ctrl_cost=1.0),
+            "reacher-III-wide": dict(ctrl_cost=1.0),
+        }
+        sources["ctrl_cost"] = "mujoco/reacher.py: 0.01 on Type I, 1.0 on Types II/III"
+        sources["hopper reward"] = (
+            "Table V's form -|v - v_goal| - 0.05|a|^2 (Table V's returns are negative); the "
+            "released max(0, 2.15 - ...) with fall termination: --env-set released_reward=1"
+        )
+    else:  # modern
         methods = {k: dict(ratio_clip=INF) for k in ("proposed", "pr", "pr+iw", "prpg")}
-    pre = 500 if suite_kind == "mujoco-reacher" else 300
-    return Profile(
-        name,
-        base.summary,
-        learner,
-        {"*": methods},
-        {},
-        {"*": pre},
-        {**sources, "pretrain_iterations": f"{pre} (the suite's own setting)"},
-    )
+        table = {"*": methods}
+        sources["max_kl"] = "ours: 0.01 (TRPO's usual bound)"
+    return Profile(name, base.summary, learner, table, env, pretrain, sources)
 
 
 def get_profile(name: str, suite_kind: str = "navigation") -> Profile:

@@ -151,7 +151,10 @@ def env_with_overrides(params, overrides: dict):
     fields = {f.name for f in dataclasses.fields(params)}
     bad = sorted(set(overrides) - fields)
     if bad:
-        raise ValueError(f"profile env override(s) {bad} are not fields of {type(params).__name__}")
+        raise ValueError(
+            f"env override(s) {bad} are not fields of {type(params).__name__}; valid: "
+            f"{', '.join(sorted(fields))}"
+        )
     return params.replace(**{k: jnp.full_like(getattr(params, k), v) for k, v in overrides.items()})
 
 
@@ -207,13 +210,15 @@ def change_params(suite: Suite):
     return jax.vmap(env.sample_change)(keys)
 
 
-def profile_change_params(suite: Suite):
+def profile_change_params(suite: Suite, env_overrides: dict | None = None):
     """(prev, new) EnvParams batched [profiles * changes] (profile-major), each with its
-    profile's env overrides (goal test, control cost)."""
+    profile's env overrides (goal test, control cost), then ``env_overrides`` (the
+    user's, for every profile)."""
     prev, new = change_params(suite)
     outs = ([], [])
     for pname in suite.profiles:
         ov = P.env_overrides(P.get_profile(pname, suite.suite_kind), suite.name)
+        ov.update(env_overrides or {})
         outs[0].append(env_with_overrides(prev, ov))
         outs[1].append(env_with_overrides(new, ov))
     cat = lambda trees: jax.tree.map(lambda *xs: jnp.concatenate(xs), *trees)  # noqa: E731
@@ -348,18 +353,26 @@ def load_tree(path: pathlib.Path, what: str) -> dict:
     return tree
 
 
-def manifest_for(suite, config, method_overrides, chunk_size) -> dict:
+def manifest_for(suite, config, method_overrides, chunk_size, env_overrides=None) -> dict:
     return {
         "format": FORMAT_VERSION,
         "code_version": code_version(),
         "suite": dataclasses.asdict(suite),
         "config": dataclasses.asdict(config),
         "method_overrides": method_overrides or {},
+        "env_overrides": env_overrides or {},
         "chunk_size": chunk_size,
     }
 
 
-_MANIFEST_KEYS = ("format", "code_version", "suite", "config", "method_overrides")
+_MANIFEST_KEYS = (
+    "format",
+    "code_version",
+    "suite",
+    "config",
+    "method_overrides",
+    "env_overrides",
+)
 
 
 def _diff_paths(a, b, prefix=""):
@@ -666,6 +679,7 @@ def run_suite(
     progress: bool = True,
     measure_latency: bool = True,
     devices=None,
+    env_overrides: dict[str, float] | None = None,
 ) -> SuiteResult:
     """Run (or resume) one suite into ``out``: plan -> pretrain -> adapt -> summarise.
 
@@ -675,12 +689,15 @@ def run_suite(
       method_overrides: MethodParams numbers applied to every variant (e.g. {"lr": 0.02}).
       config_overrides: TrainConfig fields (e.g. {"horizon": 50}).
       changes_subset: only these change indices (keys as in the full sweep).
+      env_overrides: EnvParams fields set for every profile (e.g. {"released_reward": 1}).
     """
+    if env_overrides:
+        env_with_overrides(make_env(suite.env).default_params(), env_overrides)  # names
     plan = plan_suite(
         suite, out, chunk_size, method_overrides, config_overrides, changes_subset, devices
     )
     manifest = check_or_write_manifest(
-        plan.out, manifest_for(suite, plan.cfg, method_overrides, plan.chunk_size)
+        plan.out, manifest_for(suite, plan.cfg, method_overrides, plan.chunk_size, env_overrides)
     )
     if int(manifest["chunk_size"]) != plan.chunk_size:
         raise CheckpointError(
@@ -689,7 +706,7 @@ def run_suite(
         )
     t_start = time.time()
     with _lock(plan.out):
-        prev, new = profile_change_params(suite)
+        prev, new = profile_change_params(suite, env_overrides)
         env = make_env(suite.env)
         env.validate(prev, batch_dims=1)  # clear errors before anything is compiled
         env.validate(new, batch_dims=1)

@@ -201,6 +201,8 @@ def test_sharded_over_4_cpu_devices_equals_unsharded(tmp_path):
         (["run", "nav-I", "--change", "25"], "out of range"),
         (["bench", "--config", "hidden=64"], "hidden must be"),
         (["bench", "--config", "learner=sgd"], "unknown learner"),
+        (["bench", "--env-set", "goal_size=2"], "not fields of PointParams"),
+        (["bench", "--changes", "100000000"], "host memory"),
     ],
 )
 def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys):
