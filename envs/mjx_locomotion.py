@@ -9,6 +9,13 @@ the difference of ``qpos[0]`` (the root x slide, i.e. the torso's x) before and 
 the ``n_frames`` substeps divided by ``dt = timestep * n_frames``, as gym and brax do.
 Done only at ``t >= horizon`` (100): no early termination (see :class:`Hopper`).
 
+``released_reward`` (a 0/1 float params leaf, default 0) switches to the reward of the
+authors' released code (SPEC s.9, their ``myrllib/envs/mujoco/{hopper,swimmer,
+half_cheetah}.py``). Hopper: ``max(0, 2.15 - |v_x - v_goal| - ctrl_cost * |a|^2)``
+(their ``1 - |v - v_goal|`` + ``0.15 - 0.05|a|^2`` + alive bonus 1, clipped at 0) with
+gym Hopper's fall termination (:meth:`Hopper.healthy`). Swimmer and HalfCheetah accept
+the leaf and ignore it: their released reward is the form above, without termination.
+
 | env         | asset (brax)     | timestep | n_frames | dt    | obs | act |
 |-------------|------------------|----------|----------|-------|-----|-----|
 | swimmer     | swimmer.xml      | 0.01     | 4        | 0.04  | 8   | 2   |
@@ -37,6 +44,11 @@ from envs.mjx_base import MjxEnv, MjxState
 V_GOAL_RANGE = (0.0, 2.0)
 DEFAULT_V_GOAL = 1.0
 DEFAULT_CTRL_COST = 0.05
+# The released Hopper reward's constant: forward 1.0 + control 0.15 + alive bonus 1.0.
+HOPPER_RELEASED_BONUS = 2.15
+HOPPER_HEALTHY_Z = 0.7  # healthy: torso z > 0.7, |pitch| < 0.2, |qpos[2:], qvel| < 100
+HOPPER_HEALTHY_ANGLE = 0.2
+HOPPER_HEALTHY_STATE = 100.0
 
 
 @struct.dataclass
@@ -45,6 +57,10 @@ class VelocityParams:
 
     v_goal: jax.Array  # [] target forward velocity (m/s)
     ctrl_cost: jax.Array  # [] weight of |a|^2 in the reward
+    # [] 0.0: SPEC s.4 / Table V's reward (default); 1.0: the authors' released code's
+    # (Hopper: clipped, shifted by 2.15, fall termination; Swimmer/HalfCheetah: the
+    # same as 0.0). A 0/1 switch (a float leaf, so a sweep can set it per profile).
+    released_reward: jax.Array
 
 
 def velocity_reward(
@@ -75,17 +91,20 @@ class VelocityEnv(MjxEnv):
 
     def default_params(self) -> VelocityParams:
         return VelocityParams(
-            v_goal=jnp.float32(DEFAULT_V_GOAL), ctrl_cost=jnp.float32(DEFAULT_CTRL_COST)
+            v_goal=jnp.float32(DEFAULT_V_GOAL),
+            ctrl_cost=jnp.float32(DEFAULT_CTRL_COST),
+            released_reward=jnp.float32(0.0),
         )
 
     def sample_params(self, key: jax.Array) -> VelocityParams:
-        """``v_goal ~ U[0, 2]``; ``ctrl_cost`` stays at 0.05."""
+        """``v_goal ~ U[0, 2]``; ``ctrl_cost`` (0.05) and ``released_reward`` (0) stay."""
         v = jax.random.uniform(key, minval=V_GOAL_RANGE[0], maxval=V_GOAL_RANGE[1])
         return self.default_params().replace(v_goal=v)
 
     def check_values(self, params: VelocityParams) -> None:
-        """``ctrl_cost >= 0`` (any finite goal velocity is allowed)."""
+        """``ctrl_cost >= 0``, ``released_reward`` 0 or 1 (any finite goal velocity)."""
         require(self, params, "ctrl_cost", lambda x: x >= 0, ">= 0")
+        require(self, params, "released_reward", lambda x: (x == 0) | (x == 1), "0.0 or 1.0")
 
     def observe(self, data: mjx.Data) -> jax.Array:
         raise NotImplementedError
@@ -104,8 +123,15 @@ class VelocityEnv(MjxEnv):
         data = self.init_data(qpos, qvel)
         return self.observe(data), MjxState(data=data, t=jnp.int32(0))
 
-    def is_done(self, data: mjx.Data, t: jax.Array) -> jax.Array:
+    def is_done(self, data: mjx.Data, t: jax.Array, params: VelocityParams) -> jax.Array:
         return t >= self.horizon
+
+    def total_reward(
+        self, reward_vel: jax.Array, reward_ctrl: jax.Array, params: VelocityParams
+    ) -> jax.Array:
+        """The step's reward from the Table V terms; ``released_reward`` is ignored here
+        (the released Swimmer/HalfCheetah reward is this one; :class:`Hopper` overrides)."""
+        return reward_vel + reward_ctrl
 
     def step(self, key, state: MjxState, action: jax.Array, params: VelocityParams):
         self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
@@ -124,7 +150,8 @@ class VelocityEnv(MjxEnv):
         }
         info.update(self.extra_info(data))
         obs = self.observe(data)
-        return obs, MjxState(data=data, t=t), reward_vel + reward_ctrl, self.is_done(data, t), info
+        reward = self.total_reward(reward_vel, reward_ctrl, params)
+        return obs, MjxState(data=data, t=t), reward, self.is_done(data, t, params), info
 
     def extra_info(self, data: mjx.Data) -> dict:
         return {}
@@ -154,8 +181,15 @@ class Hopper(VelocityEnv):
 
     No early termination by default: episodes run the fixed horizon (100) even after
     the hopper falls, so every episode has the same length and a batch needs no
-    masking; ``info['healthy']`` reports brax's health test (torso z > 0.7, |pitch| <
-    0.2, |q[2:], qd| < 100) and ``terminate_when_unhealthy=True`` makes it end episodes.
+    masking; ``info['healthy']`` reports gym's (= brax's) health test (:meth:`healthy`)
+    and ``terminate_when_unhealthy=True`` makes it end episodes.
+
+    ``params.released_reward = 1`` gives the authors' released reward and termination
+    (SPEC s.9; ``myrllib/envs/mujoco/hopper.py``, on gym's Hopper-v2): reward
+    ``max(0, 2.15 - |v_x - v_goal| - ctrl_cost * |a|^2)`` (they hard-code 0.05, our
+    ``ctrl_cost`` default), done when not :meth:`healthy` after the step (or at the
+    horizon), whatever ``terminate_when_unhealthy`` says. Selected with ``jnp.where``
+    on the traced leaf: one program serves both.
     Obs [11]: torso height (``1.25 + qpos[1]``, as brax/gym), ``qpos[2:]`` (pitch and 3
     joint angles), ``clip(qvel, -10, 10)`` (6). Action [3]. Reset: ``qpos0 + U(-0.005, 0.005)``,
     ``qvel ~ U(-0.005, 0.005)`` (gym/brax). Frame skip 4 at timestep 0.002. Solver iterations 1 /
@@ -178,16 +212,34 @@ class Hopper(VelocityEnv):
         return jnp.concatenate([height, data.qpos[2:], jnp.clip(data.qvel, -10.0, 10.0)])
 
     def healthy(self, data: mjx.Data) -> jax.Array:
+        """gym Hopper-v2's test (the authors' ``done = not (...)``): the state
+        ``(qpos, qvel)`` finite, ``|qpos[2:], qvel| < 100``, torso z > 0.7 (z is gym's
+        ``qpos[1]``, ours plus the torso's 1.25) and ``|pitch| = |qpos[2]| < 0.2``."""
         z = data.qpos[1] + self._torso_z0
         angle = data.qpos[2]
-        state_vec = jnp.concatenate([data.qpos[2:], data.qvel])
-        return (z > 0.7) & (jnp.abs(angle) < 0.2) & jnp.all(jnp.abs(state_vec) < 100.0)
+        state = jnp.concatenate([data.qpos, data.qvel])
+        return (
+            jnp.all(jnp.isfinite(state))
+            & jnp.all(jnp.abs(state[2:]) < HOPPER_HEALTHY_STATE)
+            & (z > HOPPER_HEALTHY_Z)
+            & (jnp.abs(angle) < HOPPER_HEALTHY_ANGLE)
+        )
 
-    def is_done(self, data: mjx.Data, t: jax.Array) -> jax.Array:
+    def is_done(self, data: mjx.Data, t: jax.Array, params: VelocityParams) -> jax.Array:
         done = t >= self.horizon
+        fell = ~self.healthy(data)
         if self.terminate_when_unhealthy:
-            done = done | ~self.healthy(data)
-        return done
+            return done | fell
+        return done | (fell & (params.released_reward > 0.5))
+
+    def total_reward(
+        self, reward_vel: jax.Array, reward_ctrl: jax.Array, params: VelocityParams
+    ) -> jax.Array:
+        """Table V's ``reward_vel + reward_ctrl``, or with ``released_reward`` the
+        released ``max(0, 2.15 + reward_vel + reward_ctrl)``."""
+        table = reward_vel + reward_ctrl
+        released = jnp.maximum(0.0, HOPPER_RELEASED_BONUS + table)
+        return jnp.where(params.released_reward > 0.5, released, table)
 
     def extra_info(self, data: mjx.Data) -> dict:
         return {"healthy": self.healthy(data)}

@@ -21,6 +21,7 @@ import envs
 from envs import mjx_base, mjx_locomotion, mjx_reacher
 
 REACHERS = ["reacher-I", "reacher-II", "reacher-III"]
+REACHERS_WIDE = ["reacher-II-wide", "reacher-III-wide"]
 LOCOMOTION = ["swimmer", "hopper", "halfcheetah"]
 MJX_ENVS = REACHERS + LOCOMOTION
 # (obs size, action size, frame skip, dt)
@@ -89,7 +90,7 @@ def _rollout_fn(env):
 def test_registry_lists_mjx_envs_without_importing_mujoco():
     code = (
         "import sys, envs; reg = envs.registered(); "
-        f"assert all(n in reg for n in {MJX_ENVS!r}), reg; "
+        f"assert all(n in reg for n in {MJX_ENVS + REACHERS_WIDE!r}), reg; "
         "assert 'mujoco' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
@@ -178,7 +179,9 @@ def test_reacher_observation_and_reward_on_known_state():
 
 
 def test_velocity_reward_formula():
-    p = mjx_locomotion.VelocityParams(v_goal=jnp.float32(1.2), ctrl_cost=jnp.float32(0.05))
+    p = mjx_locomotion.VelocityParams(
+        v_goal=jnp.float32(1.2), ctrl_cost=jnp.float32(0.05), released_reward=jnp.float32(0.0)
+    )
     a = jnp.array([0.5, -1.0, 0.2])
     for v in (-0.3, 0.0, 1.2, 2.5):
         r_vel, r_ctrl = mjx_locomotion.velocity_reward(jnp.float32(v), a, p)
@@ -278,12 +281,16 @@ def _samples(name, n=4000):
     return env, jax.jit(jax.vmap(env.sample_params))(jax.random.split(jax.random.key(3), n))
 
 
-@pytest.mark.parametrize("name", REACHERS)
+@pytest.mark.parametrize("name", REACHERS + REACHERS_WIDE)
 def test_reacher_sampler_ranges(name):
+    """Types II/III draw the authors' elbow range and link0 radius (SPEC s.9); only the
+    ``-wide`` variants also draw joint0 damping and armature."""
     env, s = _samples(name)
     d = env.default_params()
-    moves_target = name != "reacher-II"
+    moves_target = name not in ("reacher-II", "reacher-II-wide")
     moves_physics = name != "reacher-I"
+    wide = name.endswith("-wide")
+    assert env.wide_physics == wide
     rad = np.linalg.norm(np.asarray(s.target), axis=-1)
     if moves_target:
         assert rad.max() <= 0.2 + 1e-6
@@ -294,23 +301,41 @@ def test_reacher_sampler_ranges(name):
     else:
         np.testing.assert_array_equal(s.target, np.broadcast_to(d.target, s.target.shape))
     ranges = {
-        "elbow_range": mjx_reacher.ELBOW_RANGE,
-        "link0_radius": mjx_reacher.LINK0_RADIUS,
-        "joint0_damping": mjx_reacher.JOINT0_DAMPING,
-        "joint0_armature": mjx_reacher.JOINT0_ARMATURE,
+        "elbow_range": (mjx_reacher.ELBOW_RANGE, moves_physics),
+        "link0_radius": (mjx_reacher.LINK0_RADIUS, moves_physics),
+        "joint0_damping": (mjx_reacher.JOINT0_DAMPING, wide),
+        "joint0_armature": (mjx_reacher.JOINT0_ARMATURE, wide),
     }
+    # The hull of the authors' reacher_0..5.xml: elbow +-3.0/2.5/2.0/1.5, radius
+    # 0.01/0.008/0.005; the MJCF's damping and armature are 1.
     assert mjx_reacher.ELBOW_RANGE == (1.5, 3.0) and mjx_reacher.LINK0_RADIUS == (0.005, 0.01)
-    for field, (lo, hi) in ranges.items():
+    assert mjx_reacher.JOINT0_DAMPING == mjx_reacher.JOINT0_ARMATURE == (0.5, 2.0)
+    assert float(d.joint0_damping) == float(d.joint0_armature) == 1.0
+    for field, ((lo, hi), moves) in ranges.items():
         x = np.asarray(getattr(s, field))
         default = float(getattr(d, field))
         assert lo <= default <= hi, field
-        if moves_physics:
+        if moves:
             assert x.min() >= lo and x.max() <= hi, field
             width = hi - lo
             assert x.min() < lo + 0.01 * width and x.max() > hi - 0.01 * width, field
         else:
             np.testing.assert_array_equal(x, default)
     np.testing.assert_array_equal(s.ctrl_cost, np.float32(0.01))
+    np.testing.assert_array_equal(s.reward_before_step, np.float32(0.0))
+
+
+@pytest.mark.parametrize("name", ["reacher-II", "reacher-III"])
+def test_reacher_wide_variant_shares_the_authors_draws(name):
+    """A key gives the same target, elbow range and radius in a type and its ``-wide``
+    variant; the wide one differs only in joint0 damping/armature."""
+    _, s = _samples(name, n=300)
+    _, w = _samples(name + "-wide", n=300)
+    for field in ("target", "elbow_range", "link0_radius", "ctrl_cost", "reward_before_step"):
+        np.testing.assert_array_equal(getattr(s, field), getattr(w, field), err_msg=field)
+    assert np.ptp(np.asarray(w.joint0_damping)) > 1.0 and np.ptp(np.asarray(s.joint0_damping)) == 0
+    with pytest.raises(ValueError, match="wide_physics needs move_physics"):
+        mjx_reacher.Reacher("x", move_target=True, move_physics=False, wide_physics=True)
 
 
 @pytest.mark.parametrize("name", LOCOMOTION)
@@ -320,6 +345,7 @@ def test_velocity_goal_sampler_range(name):
     assert v.min() >= 0.0 and v.max() <= 2.0
     assert v.min() < 0.01 and v.max() > 1.99 and abs(v.mean() - 1.0) < 0.05
     np.testing.assert_array_equal(s.ctrl_cost, np.float32(0.05))
+    np.testing.assert_array_equal(s.released_reward, np.float32(0.0))
 
 
 @pytest.mark.parametrize("name", ["reacher-III", "hopper"])
@@ -344,6 +370,107 @@ def test_solver_options_are_set():
         assert (env.sys.opt.iterations, env.sys.opt.ls_iterations) == expect, name
     env = envs.make("swimmer", solver_iterations=3, ls_iterations=7)
     assert (env.sys.opt.iterations, env.sys.opt.ls_iterations) == (3, 7)
+
+
+def test_reacher_reward_before_step_uses_the_pre_step_distance():
+    """``reward_before_step = 1``: the authors' reward, the distance before the step
+    (SPEC s.9); 0 (default): the distance after it, i.e. of the returned obs."""
+    env = make("reacher-I")
+    p0 = env.default_params().replace(target=jnp.array([0.05, 0.1]), ctrl_cost=jnp.float32(0.1))
+    assert float(p0.reward_before_step) == 0.0
+    params = _stack(p0, p0.replace(reward_before_step=jnp.float32(1.0)))
+    # Arm stretched along x: fingertip at (0.21, 0), target at (0.05, 0.1).
+    qpos, qvel = jnp.array([0.0, 0.0, 0.05, 0.1]), jnp.zeros(4)
+    data = jax.jit(mjx.kinematics)(env.model(p0), env.init_data(qpos, qvel))
+    state = mjx_base.MjxState(data=data, t=jnp.int32(0))
+    a = jnp.array([1.0, -0.5])
+    step = jax.jit(jax.vmap(env.step, (None, None, None, 0)))
+    obs, _, r, done, info = step(jax.random.key(0), state, a, params)
+    before = np.hypot(0.21 - 0.05, 0.0 - 0.1)  # by hand
+    after = np.linalg.norm(np.asarray(obs[0, -3:]))
+    assert abs(after - before) > 1e-3  # the arm moved: the two forms differ
+    np.testing.assert_allclose(r[0], -after - 0.1 * 1.25, rtol=1e-5)  # default: after
+    np.testing.assert_allclose(r[1], -before - 0.1 * 1.25, rtol=1e-5)
+    np.testing.assert_allclose(info["reward_dist"], [-after, -before], rtol=1e-5)
+    np.testing.assert_allclose(info["distance"], [after, after], rtol=1e-5)
+    np.testing.assert_array_equal(obs[0], obs[1])  # the switch changes only the reward
+    assert not bool(done.any())
+
+
+def _hopper_data(env, qpos_delta=None, qvel=None):
+    qpos = env._qpos0 if qpos_delta is None else env._qpos0 + jnp.asarray(qpos_delta)
+    qvel = jnp.zeros(env.sys.nv) if qvel is None else jnp.asarray(qvel, jnp.float32)
+    return env.init_data(qpos, qvel)
+
+
+def test_hopper_healthy_is_gyms_test_on_hand_made_states():
+    """gym Hopper-v2 (the authors' hopper.py): healthy iff the state is finite,
+    |qpos[2:], qvel| < 100, z > 0.7 and |pitch| < 0.2 (z = qpos[1] + 1.25 here)."""
+    env = make("hopper")
+    nq, nv = env.sys.nq, env.sys.nv
+
+    def healthy(dq=None, qvel=None):
+        return bool(env.healthy(_hopper_data(env, dq, qvel)))
+
+    e = np.eye(nq, dtype=np.float32)
+    assert healthy()
+    assert not healthy(-0.56 * e[1])  # z = 0.69
+    assert healthy(-0.54 * e[1])  # z = 0.71
+    assert not healthy(0.21 * e[2]) and not healthy(-0.21 * e[2]) and healthy(0.19 * e[2])
+    assert healthy(150.0 * e[0])  # the root x is not bounded
+    assert not healthy(150.0 * e[3])
+    assert not healthy(qvel=150.0 * np.eye(nv)[0])  # qvel[0] (x velocity) is bounded
+    assert not healthy(qvel=np.full(nv, np.nan))
+    assert not healthy(np.where(np.arange(nq) == 0, np.inf, 0.0))
+
+
+def test_hopper_released_reward_and_termination():
+    """``released_reward = 1``: ``max(0, 2.15 - |v - v_goal| - 0.05 |a|^2)`` and done
+    when not healthy (the authors' hopper.py); 0 (default): Table V's form, no
+    termination. One step from a standing (healthy) and a tilted (pitch 0.5) state."""
+    env = make("hopper")
+    p = env.default_params()
+    assert float(p.released_reward) == 0.0
+    one = jnp.float32(1.0)
+    params = _stack(
+        p,  # Table V, v_goal 1
+        p.replace(released_reward=one),  # released, v_goal 1: positive
+        p.replace(released_reward=one, v_goal=jnp.float32(50.0)),  # released: clipped to 0
+    )
+    tilt = np.zeros(env.sys.nq, np.float32)
+    tilt[2] = 0.5
+    states = _stack(
+        *[mjx_base.MjxState(data=_hopper_data(env, dq), t=jnp.int32(0)) for dq in (None, tilt)]
+    )
+    a = jnp.array([0.5, -0.5, 0.2])
+    ctrl = 0.05 * (0.25 + 0.25 + 0.04)
+    step = jax.vmap(env.step, (None, None, None, 0))  # over params
+    step = jax.jit(jax.vmap(step, (None, 0, None, None)))  # over states: out[state, params]
+    _, _, r, done, info = step(jax.random.key(0), states, a, params)
+    v = np.asarray(info["x_velocity"])
+    np.testing.assert_array_equal(info["healthy"], [[True] * 3, [False] * 3])
+    np.testing.assert_allclose(r[:, 0], -np.abs(v[:, 0] - 1.0) - ctrl, rtol=1e-5, atol=1e-6)
+    expect = np.maximum(0.0, 2.15 - np.abs(v[:, 1] - 1.0) - ctrl)
+    assert (expect > 0.5).all()
+    np.testing.assert_allclose(r[:, 1], expect, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(r[:, 2], 0.0)
+    # Default: no termination even when unhealthy; released: done exactly when unhealthy.
+    np.testing.assert_array_equal(done, [[False, False, False], [False, True, True]])
+
+
+def test_swimmer_and_halfcheetah_ignore_released_reward():
+    """Their released reward is the Table V form (the authors' swimmer.py and
+    half_cheetah.py): the leaf changes nothing, and neither has a termination."""
+    for name in ("swimmer", "halfcheetah"):
+        env = make(name)
+        p = env.default_params()
+        q = p.replace(released_reward=jnp.float32(1.0))
+        for rv, rc in ((-3.0, -0.2), (-0.1, -0.01)):
+            r = env.total_reward(jnp.float32(rv), jnp.float32(rc), q)
+            assert float(r) == float(env.total_reward(jnp.float32(rv), jnp.float32(rc), p))
+            np.testing.assert_allclose(r, rv + rc, rtol=1e-6)
+        assert not bool(env.is_done(None, jnp.int32(5), q))
+        assert bool(env.is_done(None, jnp.int32(env.horizon), q))
 
 
 # -- slow: full-horizon random rollouts --------------------------------------------
@@ -420,3 +547,15 @@ def test_params_validation_names_the_field():
     with pytest.raises(envs.EnvParamsError, match=r"\.v_goal has shape \(3,\)"):
         jax.jit(hopper.reset)(jax.random.key(0), hp.replace(v_goal=jnp.zeros(3)))
     assert reacher.validate(p) == 0 and hopper.validate(_stack(hp, hp), batch_dims=1) == 1
+    # The 0/1 switches.
+    with pytest.raises(envs.EnvParamsError, match=r"\.reward_before_step must be 0.0 or 1.0"):
+        reacher.validate(p.replace(reward_before_step=jnp.float32(0.5)))
+    with pytest.raises(envs.EnvParamsError, match=r"\.released_reward must be 0.0 or 1.0"):
+        hopper.validate(_stack(hp, hp.replace(released_reward=jnp.float32(2.0))), batch_dims=1)
+    with pytest.raises(envs.EnvParamsError, match=r"\.released_reward has dtype bool"):
+        hopper.validate(hp.replace(released_reward=jnp.bool_(True)))
+    one = jnp.float32(1.0)
+    assert reacher.validate(p.replace(reward_before_step=one)) == 0
+    assert hopper.validate(hp.replace(released_reward=one)) == 0
+    swimmer = make("swimmer")
+    assert swimmer.validate(swimmer.default_params().replace(released_reward=one)) == 0
