@@ -509,23 +509,28 @@ def test_full_horizon_random_rollout_is_finite(name):
 
 
 @pytest.mark.slow
-def test_hopper_optional_termination():
-    env = envs.make("hopper", terminate_when_unhealthy=True)
+@pytest.mark.parametrize("how", ["terminate_when_unhealthy", "released_reward"])
+def test_hopper_optional_termination(how):
+    env = envs.make("hopper", terminate_when_unhealthy=how == "terminate_when_unhealthy")
     p = env.default_params()
+    if how == "released_reward":
+        p = p.replace(released_reward=jnp.float32(1.0))
 
     def episode(key):
         obs, state = env.reset(key, p)
 
         def body(state, k):
             a = jax.random.uniform(k, (env.action_size,), minval=-1.0, maxval=1.0)
-            _, state, _, done, info = env.step(k, state, a, p)
-            return state, (done, info["healthy"])
+            _, state, r, done, info = env.step(k, state, a, p)
+            return state, (done, info["healthy"], r)
 
         return jax.lax.scan(body, state, jax.random.split(key, env.horizon))[1]
 
-    done, healthy = jax.jit(jax.vmap(episode))(jax.random.split(jax.random.key(0), 8))
+    done, healthy, r = jax.jit(jax.vmap(episode))(jax.random.split(jax.random.key(0), 8))
     np.testing.assert_array_equal(done[:, :-1], ~healthy[:, :-1])
     assert bool((~healthy).any())  # random torques of a 200-gear hopper make it fall
+    if how == "released_reward":
+        assert bool((r >= 0).all()) and bool((r > 1.0).any())
 
 
 def test_params_validation_names_the_field():
