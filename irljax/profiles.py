@@ -285,13 +285,17 @@ def _mujoco(name: str, suite_kind: str) -> Profile:
         sources["relaxed_episodes"] = "main.py: RELAX_ITERS = 0 on every MuJoCo task"
         sources["weight_kind"] = "trpo.py / reinforce.py: the reference IW; IW_INV False on Hopper"
         sources["prpg"] = "main.py: NU 0.5 on locomotion, 0.8 on Reacher; RMAX 200"
+        before = dict(reward_before_step=1.0)
         env = {
-            "reacher-II": dict(ctrl_cost=1.0),
-            "reacher-III": dict(ctrl_cost=1.0),
-            "reacher-II-wide": dict(ctrl_cost=1.0),
-            "reacher-III-wide": dict(ctrl_cost=1.0),
+            "reacher-I": before,
+            "reacher-II": dict(before, ctrl_cost=1.0, target=0.1),
+            "reacher-III": dict(before, ctrl_cost=1.0),
+            "reacher-II-wide": dict(before, ctrl_cost=1.0, target=0.1),
+            "reacher-III-wide": dict(before, ctrl_cost=1.0),
         }
         sources["ctrl_cost"] = "mujoco/reacher.py: 0.01 on Type I, 1.0 on Types II/III"
+        sources["reward_before_step"] = "mujoco/reacher.py: the distance before the step"
+        sources["target"] = "mujoco/reacher.py: Type II target fixed at (0.1, 0.1)"
         sources["hopper reward"] = (
             "Table V's form -|v - v_goal| - 0.05|a|^2 (Table V's returns are negative); the "
             "released max(0, 2.15 - ...) with fall termination: --env-set released_reward=1"
