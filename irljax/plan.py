@@ -1,0 +1,225 @@
+"""What a suite runs: the variants (profiles x methods + the lr grid), their stacked
+``MethodParams``, the env params of every (profile, change), the run axis and its keys,
+and the checks that refuse impossible sizes before anything is allocated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from irljax import methods as M
+from irljax import profiles as P
+from irljax.suites import Suite
+from irljax.train import TrainConfig, make_env
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """One row of the method axis: a method under a profile (maybe at a grid lr)."""
+
+    profile: str
+    label: str  # the method column: ``proposed``, ``iw@lr=0.02``, ...
+    values: dict
+
+
+def train_config(suite: Suite, pretrain: bool = False, **config_overrides) -> TrainConfig:
+    """The static config of a suite's adaptation (or pretraining) program. Pretraining
+    runs as many iterations as the longest profile needs; shorter profiles stop updating
+    at their own length (``MethodParams.active_iterations``)."""
+    if pretrain:
+        iterations = max(pretrain_lengths(suite).values())
+    else:
+        iterations = suite.iterations
+    cfg = TrainConfig(
+        env=suite.env,
+        iterations=iterations,
+        batch_episodes=suite.batch_episodes,
+        learner=suite.learner,
+    )
+    if not pretrain and "target_eval_iterations" not in config_overrides:
+        cfg = cfg.replace(target_eval_iterations=_target_eval_window(suite))
+    return cfg.replace(**config_overrides) if config_overrides else cfg
+
+
+def pretrain_lengths(suite: Suite) -> dict[str, int]:
+    if suite.pretrain_iterations is not None:
+        return {p: suite.pretrain_iterations for p in suite.profiles}
+    return {
+        p: P.pretrain_iterations(P.get_profile(p, suite.suite_kind), suite.name)
+        for p in suite.profiles
+    }
+
+
+def variants(suite: Suite, method_overrides: dict | None = None) -> list[Variant]:
+    """Profiles x methods (+ the lr grid) of a suite, in run order; validates numbers."""
+    ov = method_overrides or {}
+    out = []
+    for pname in suite.profiles:
+        prof = P.get_profile(pname, suite.suite_kind)
+        names = suite.profile_methods(pname)
+        for name in names:
+            out.append(
+                Variant(
+                    pname, name, P.method_values(prof, suite.name, name, suite.suite_kind, **ov)
+                )
+            )
+        for name in (m for m in suite.lr_methods if m in names):
+            base = P.method_values(prof, suite.name, name, suite.suite_kind, **ov)
+            for lr in suite.lr_grid:
+                if not math.isclose(lr, base["lr"]):
+                    out.append(Variant(pname, f"{name}@lr={lr:g}", {**base, "lr": lr}))
+    for v in out:
+        M.validate_values(v.values)
+    return out
+
+
+def _target_eval_window(suite: Suite) -> int:
+    """Iterations in which some method may sample from a policy other than the target:
+    the longest relaxation, and PRPG's reuse (psi decays geometrically: after 40
+    iterations psi <= 0.8^40 < 1e-3)."""
+    vs = variants(suite)
+    relax = max(math.ceil(v.values["relaxed_episodes"] / suite.batch_episodes) for v in vs)
+    reuse = 40 if any(v.values["reuse_prob"] > 0 for v in vs) else 0
+    return int(min(suite.iterations, max(relax, reuse)))
+
+
+def method_table(suite: Suite, method_overrides: dict[str, float] | None = None):
+    """Stacked MethodParams of the variants [V] and of pretraining, one per profile [P].
+
+    Pretraining follows the protocol (the profile's plain learner from scratch): only the
+    base learner's numbers of user overrides carry over, never adaptation mechanisms."""
+    ov = method_overrides or {}
+    ms = [M.from_values(v.values) for v in variants(suite, ov)]
+    learner_ov = {k: v for k, v in ov.items() if k in M.LEARNER_FIELDS}
+    lengths = pretrain_lengths(suite)
+    scratch = [
+        M.from_values(
+            P.method_values(
+                P.get_profile(p, suite.suite_kind),
+                suite.name,
+                "scratch",
+                suite.suite_kind,
+                **learner_ov,
+                active_iterations=float(lengths[p]),
+            )
+        )
+        for p in suite.profiles
+    ]
+    return M.stack_methods(ms), M.stack_methods(scratch)
+
+
+def env_with_overrides(params, overrides: dict):
+    """Replace fields of (batched) env params by constants; clear error for unknown ones."""
+    fields = {f.name for f in dataclasses.fields(params)}
+    bad = sorted(set(overrides) - fields)
+    if bad:
+        raise ValueError(
+            f"env override(s) {bad} are not fields of {type(params).__name__}; valid: "
+            f"{', '.join(sorted(fields))}"
+        )
+    return params.replace(**{k: jnp.full_like(getattr(params, k), v) for k, v in overrides.items()})
+
+
+def auto_chunk_size(suite: Suite, n_devices: int, platform: str, n_runs: int | None = None) -> int:
+    """Runs per chunk: everything at once on an accelerator for small problems, small
+    chunks on CPU (progress granularity), always a multiple of n_devices; the runs are
+    split into chunks of equal size so the last one is not mostly padding."""
+    env = make_env(suite.env)
+    per_run_bytes = (
+        suite.batch_episodes * (env.horizon or 100) * (env.obs_size + env.action_size + 4) * 4 * 12
+    )
+    budget = (8 << 30) if platform != "cpu" else (1 << 30)
+    cap = max(1, budget // max(per_run_bytes, 1))
+    if platform == "cpu":
+        cap = min(cap, 64)
+    n_runs = suite.runs if n_runs is None else n_runs
+    n_chunks = max(1, math.ceil(n_runs / cap))
+    size = math.ceil(n_runs / n_chunks)
+    return int(math.ceil(size / n_devices) * n_devices)
+
+
+def change_params(suite: Suite):
+    """(prev, new) EnvParams, each batched [changes] (as the env samples them)."""
+    env = make_env(suite.env)
+    base = jax.random.fold_in(jax.random.key(suite.seed), 0)
+    keys = jax.vmap(lambda c: jax.random.fold_in(base, c))(jnp.arange(suite.changes))
+    return jax.vmap(env.sample_change)(keys)
+
+
+def profile_change_params(suite: Suite, env_overrides: dict | None = None):
+    """(prev, new) EnvParams batched [profiles * changes] (profile-major), each with its
+    profile's env overrides (goal test, control cost), then ``env_overrides`` (the
+    user's, for every profile)."""
+    prev, new = change_params(suite)
+    outs = ([], [])
+    for pname in suite.profiles:
+        ov = P.env_overrides(P.get_profile(pname, suite.suite_kind), suite.name)
+        ov.update(env_overrides or {})
+        outs[0].append(env_with_overrides(prev, ov))
+        outs[1].append(env_with_overrides(new, ov))
+    cat = lambda trees: jax.tree.map(lambda *xs: jnp.concatenate(xs), *trees)  # noqa: E731
+    return cat(outs[0]), cat(outs[1])
+
+
+def pretrain_keys(suite: Suite):
+    """[changes]: the same pretraining key for a change under every profile."""
+    base = jax.random.fold_in(jax.random.key(suite.seed), 1)
+    return jax.vmap(lambda c: jax.random.fold_in(base, c))(jnp.arange(suite.changes))
+
+
+def run_index(suite: Suite, variant_list: list[Variant] | None = None) -> dict[str, np.ndarray]:
+    """Flattened run axis: variant-major, then change, then seed. Each [R]. ``profile``
+    is the variant's profile index, ``pc`` the row of :func:`profile_change_params`."""
+    vs = variant_list if variant_list is not None else variants(suite)
+    vi, ci, si = np.meshgrid(
+        np.arange(len(vs)), np.arange(suite.changes), np.arange(suite.seeds), indexing="ij"
+    )
+    vi, ci, si = vi.ravel(), ci.ravel(), si.ravel()
+    prof = np.array([suite.profiles.index(v.profile) for v in vs], np.int64)[vi]
+    return {
+        "method": vi,
+        "change": ci,
+        "seed": si,
+        "profile": prof,
+        "pc": prof * suite.changes + ci,
+    }
+
+
+def adapt_keys(suite: Suite, change: np.ndarray, seed: np.ndarray):
+    """Common random numbers: run (change, seed) has the same key for every variant."""
+    base = jax.random.fold_in(jax.random.key(suite.seed), 2)
+    return jax.vmap(lambda c, s: jax.random.fold_in(jax.random.fold_in(base, c), s))(
+        jnp.asarray(change), jnp.asarray(seed)
+    )
+
+
+RECORDED_FIELDS = 6  # sweep.RESULT_FIELDS: recorded per run and iteration
+
+
+def host_bytes_needed(suite: Suite) -> int:
+    """Host memory a suite's results need: per run and iteration the recorded fields
+    (4 bytes each) and the tidy table (about 100 bytes a row), plus the run index."""
+    per_iteration = 4 * RECORDED_FIELDS + 100
+    return suite.runs * (suite.iterations * per_iteration + 64)
+
+
+def check_memory(suite: Suite, fraction: float = 0.8) -> None:
+    """Refuse, before anything is allocated, a suite whose results cannot fit in memory."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return
+    need = host_bytes_needed(suite)
+    if need > fraction * total:
+        raise ValueError(
+            f"{suite.name}: {suite.runs} runs x {suite.iterations} iterations need about "
+            f"{need / 2**30:.1f} GiB of host memory for their results; this machine has "
+            f"{total / 2**30:.1f} GiB. Use fewer --changes/--seeds/methods/profiles, or run "
+            "changes separately with `irljax run SUITE --change I`."
+        )

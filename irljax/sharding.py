@@ -1,0 +1,132 @@
+"""Sharded execution: a 1-D mesh over every visible device (one GPU, many, or a
+multi-host ``jax.distributed`` job), ``jit(shard_map(vmap(fn)))``, host <-> device
+transfers, and the chunk loop (written once, used by pretraining and adaptation).
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import numpy as np
+
+from irljax.store import exists, load_tree, save_tree
+
+RUN_AXIS = "runs"
+
+
+def make_mesh(devices=None) -> jax.sharding.Mesh:
+    devices = np.asarray(devices if devices is not None else jax.devices())
+    return jax.sharding.Mesh(devices, (RUN_AXIS,))
+
+
+def sharded_vmap(fn, mesh: jax.sharding.Mesh):
+    """``jit(shard_map(vmap(fn)))`` with every argument and output split on axis 0."""
+    spec = jax.sharding.PartitionSpec(RUN_AXIS)
+    mapped = jax.shard_map(jax.vmap(fn), mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
+    return jax.jit(mapped)
+
+
+def put_sharded(tree, mesh: jax.sharding.Mesh):
+    """Place host arrays (identical on every process) with axis 0 split over the mesh."""
+    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec(RUN_AXIS))
+
+    def put(x):
+        if jax.dtypes.issubdtype(getattr(x, "dtype", None), jax.dtypes.prng_key):
+            data = np.asarray(jax.random.key_data(x))
+            arr = jax.make_array_from_callback(data.shape, sharding, lambda idx: data[idx])
+            return jax.random.wrap_key_data(arr)
+        x = np.asarray(x)
+        return jax.make_array_from_callback(x.shape, sharding, lambda idx: x[idx])
+
+    return jax.tree.map(put, tree)
+
+
+def to_host(tree):
+    """Fetch (possibly multi-host sharded) arrays to numpy on every process."""
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        return multihost_utils.process_allgather(tree, tiled=True)
+    return jax.tree.map(np.asarray, tree)
+
+
+def _broadcast(tree, n: int):
+    """Repeat every leaf along a new leading axis of size n (host side)."""
+    return jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (n,) + np.shape(x)), tree)
+
+
+def _take(tree, idx):
+    """Index axis 0 of every leaf (host side)."""
+    return jax.tree.map(lambda x: np.asarray(x)[idx], tree)
+
+
+def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, bar=None):
+    """Run ``fn`` over ``n`` items in chunks of ``chunk`` (the last one padded), resuming
+    chunks whose checkpoint exists. ``args_for(sel)`` builds the host arguments of the
+    item indices ``sel``; outputs come back as host trees trimmed to the real items.
+    Returns (list of per-chunk host outputs, items computed in this call, seconds)."""
+    outs, computed, seconds = [], 0, 0.0
+    for i, lo in enumerate(range(0, n, chunk)):
+        hi = min(lo + chunk, n)
+        path = path_for(i) if path_for else None
+        if path is not None and exists(path):
+            res = load_tree(path, f"chunk {i}")
+            if check:
+                check(i, res, hi - lo)
+        else:
+            sel = np.arange(lo, lo + chunk) % n
+            t0 = time.time()
+            res = to_host(fn(*put_sharded(args_for(sel), mesh)))
+            seconds += time.time() - t0
+            res = jax.tree.map(lambda x, k=hi - lo: np.asarray(x)[:k], res)
+            computed += hi - lo
+            if path is not None:
+                save_tree(path, res)
+            if bar is not None:
+                bar.update(1)
+        outs.append(res)
+    return outs, computed, seconds
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def set_postfix_str(self, s):
+        pass
+
+    def close(self):
+        pass
+
+
+class _PrintBar(_NoBar):
+    def __init__(self, total, name):
+        self.total, self.name, self.done, self.t0, self.post = total, name, 0, time.time(), ""
+        self.base = 0
+
+    def update(self, n):
+        self.done += n
+        el = time.time() - self.t0
+        eta = el / max(self.done - self.base, 1) * (self.total - self.done)
+        print(
+            f"[{self.name}] chunk {self.done}/{self.total} {el:.0f}s elapsed, ETA {eta:.0f}s {self.post}",
+            flush=True,
+        )
+
+    def set_postfix_str(self, s):
+        self.post = s
+
+
+def _progress(total: int, name: str, enabled: bool, initial: int = 0):
+    """A progress bar over chunks; resumed chunks count as done from the start, so the
+    rate and ETA come from chunks computed in this session only."""
+    if not enabled or jax.process_index() != 0:
+        return _NoBar()
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # progress is optional
+        bar = _PrintBar(total, name)
+        bar.done = bar.base = initial
+        return bar
+    return tqdm(total=total, initial=initial, desc=f"[{name}] chunks", unit="chunk")

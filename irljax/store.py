@@ -1,0 +1,253 @@
+"""Persistence of a sweep: checksummed orbax checkpoints, the manifest that a resumed
+folder must match, the folder lock and the tidy output (runs.csv / runs.parquet).
+
+Folder layout of one suite::
+
+    <out>/manifest.json       suite, config, code version, chunk size
+    <out>/pretrain/           orbax: pretrained policies + pretraining curves
+    <out>/chunks/chunk_00000/ orbax: per-run results of one chunk
+    <out>/runs.csv            tidy per-iteration results (pandas; runs.parquet beside it)
+    <out>/summary.json        wall time over sessions, env-steps/s, diverged runs
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import pathlib
+
+import jax
+import numpy as np
+
+import irljax
+
+FORMAT_VERSION = 2
+
+
+class CheckpointError(RuntimeError):
+    """A results folder that cannot be resumed: corrupt, or from another config/code version."""
+
+
+def code_version() -> str:
+    """irljax version + a hash of the sources that shape results: the library's
+    training modules and the environments, parsed (comments and formatting do not
+    count), excluding the report and the command line."""
+    import ast
+
+    h = hashlib.sha256()
+    root = pathlib.Path(__file__).resolve().parent.parent
+    for pkg in ("irljax", "envs"):
+        for f in sorted((root / pkg).rglob("*")):
+            rel = f.relative_to(root).as_posix()
+            if "__pycache__" in f.parts or rel.startswith(_NOT_HASHED):
+                continue
+            if f.suffix == ".py":
+                h.update(rel.encode())
+                h.update(ast.dump(ast.parse(f.read_text())).encode())
+            elif f.suffix == ".xml":
+                h.update(rel.encode())
+                h.update(f.read_bytes())
+    return f"{irljax.__version__}+{h.hexdigest()[:12]}"
+
+
+_NOT_HASHED = ("irljax/report", "irljax/cli.py", "irljax/__main__.py")
+
+
+def _checkpointer():
+    import orbax.checkpoint as ocp
+
+    return ocp.PyTreeCheckpointer()
+
+
+CHECKSUM_KEY = "sha256"
+
+
+def tree_digest(tree) -> np.ndarray:
+    """sha256 over every leaf's path, dtype, shape and bytes, as uint8 [32]."""
+    h = hashlib.sha256()
+    for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]:
+        a = np.ascontiguousarray(np.asarray(leaf))
+        h.update(jax.tree_util.keystr(path).encode())
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    return np.frombuffer(h.digest(), np.uint8).copy()
+
+
+def save_tree(path: pathlib.Path, tree: dict) -> None:
+    """Atomic save (orbax writes a temporary folder and renames it when complete) with a
+    checksum of the data, verified by :func:`load_tree`. Called on every process:
+    orbax's save is collective and writes from the primary."""
+    tree = {**tree, CHECKSUM_KEY: tree_digest(tree)}
+    _checkpointer().save(path.resolve(), tree)
+
+
+def exists(path: pathlib.Path) -> bool:
+    """``path.exists()`` as seen by process 0, the same answer on every process."""
+    found = path.exists()
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        found = bool(multihost_utils.broadcast_one_to_all(np.int32(found)))
+    return found
+
+
+def load_tree(path: pathlib.Path, what: str) -> dict:
+    """Restore a tree saved by :func:`save_tree`; a damaged or altered one is a
+    :class:`CheckpointError` naming the folder (nothing is deleted)."""
+    try:
+        tree = _checkpointer().restore(path.resolve())
+    except Exception as e:  # orbax raises many types for damaged folders
+        raise CheckpointError(
+            f"cannot read {what} at {path}: {type(e).__name__}: {e}. The folder is damaged; "
+            f"move it away (it is not deleted automatically) and run again to recompute it."
+        ) from e
+    stored = tree.pop(CHECKSUM_KEY, None) if isinstance(tree, dict) else None
+    if stored is None or not np.array_equal(np.asarray(stored, np.uint8), tree_digest(tree)):
+        raise CheckpointError(
+            f"{what} at {path} fails its checksum (the data were altered or the folder was "
+            "written by another version). Move it away (it is not deleted automatically) "
+            "and run again to recompute it."
+        )
+    return tree
+
+
+def manifest_for(suite, config, method_overrides, chunk_size, env_overrides=None) -> dict:
+    return {
+        "format": FORMAT_VERSION,
+        "code_version": code_version(),
+        "suite": dataclasses.asdict(suite),
+        "config": dataclasses.asdict(config),
+        "method_overrides": method_overrides or {},
+        "env_overrides": env_overrides or {},
+        "chunk_size": chunk_size,
+    }
+
+
+_MANIFEST_KEYS = (
+    "format",
+    "code_version",
+    "suite",
+    "config",
+    "method_overrides",
+    "env_overrides",
+)
+
+
+def _diff_paths(a, b, prefix=""):
+    """[(dotted field, a value, b value)] where two JSON-able trees differ."""
+    a, b = _jsonable(a), _jsonable(b)
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            out += _diff_paths(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [(prefix.rstrip("."), a, b)]
+
+
+def check_or_write_manifest(out: pathlib.Path, manifest: dict) -> dict:
+    """Write the manifest of a new folder; for an existing one, demand a match."""
+    path = out / "manifest.json"
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise CheckpointError(
+                f"{path} is not valid JSON ({e}); the results folder is damaged"
+            ) from e
+        diffs = _diff_paths(
+            {k: old.get(k) for k in _MANIFEST_KEYS}, {k: manifest.get(k) for k in _MANIFEST_KEYS}
+        )
+        if diffs:
+            detail = "; ".join(f"{k}: folder has {a!r}, this run {b!r}" for k, a, b in diffs[:8])
+            raise CheckpointError(
+                f"{out} holds results of a different run ({detail}). Nothing was changed; "
+                "choose another --out folder (or move this one away) to start fresh."
+            )
+        return old
+    out.mkdir(parents=True, exist_ok=True)
+    if jax.process_index() == 0:
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(manifest, indent=2, default=str))
+        os.replace(tmp, path)
+    return manifest
+
+
+def _jsonable(x):
+    return json.loads(json.dumps(x, default=str))
+
+
+class _lock:
+    """An exclusive lock file: a second writer on the same folder stops at once."""
+
+    def __init__(self, out: pathlib.Path):
+        self.path = out / ".lock"
+        self.fd = None
+
+    def __enter__(self):
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fd = open(self.path, "a")  # noqa: SIM115
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as e:
+            self.fd.close()
+            raise CheckpointError(
+                f"{self.path.parent} is being written by another irljax process; wait for "
+                "it to finish or choose another --out folder"
+            ) from e
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        self.fd.close()
+
+
+def tidy_frame(plan, gathered):
+    """One row per (profile, method, change, seed, iteration). ``plan``: the sweep's
+    plan (its suite, variants and run index)."""
+    import pandas as pd
+
+    idx = plan.index
+    R, J = gathered["avg_return"].shape
+    diverged = ~gathered["finite"].all(axis=1)
+    labels = np.asarray([v.label for v in plan.variants])[idx["method"]]
+    profs = np.asarray([v.profile for v in plan.variants])[idx["method"]]
+    return pd.DataFrame(
+        {
+            "suite": plan.suite.name,
+            "env": plan.suite.env,
+            "profile": np.repeat(profs, J),
+            "method": np.repeat(labels, J),
+            "change": np.repeat(idx["change"], J),
+            "seed": np.repeat(idx["seed"], J),
+            "iteration": np.tile(np.arange(J), R),
+            "avg_return": gathered["avg_return"].ravel(),
+            "behaviour_return": gathered["behaviour_return"].ravel(),
+            "behaviour": gathered["behaviour"].ravel(),
+            "grad_norm": gathered["grad_norm"].ravel(),
+            "ess": gathered["ess"].ravel(),
+            "finite": gathered["finite"].ravel(),
+            "diverged_run": np.repeat(diverged, J),
+        }
+    )
+
+
+def write_tidy(path: pathlib.Path, plan, gathered) -> None:
+    """runs.csv (and runs.parquet where pyarrow is installed), written atomically."""
+    df = tidy_frame(plan, gathered)
+    tmp = path.with_suffix(".tmp")
+    df.to_csv(tmp, index=False, float_format="%.5g")
+    os.replace(tmp, path)
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return
+    pq = path.with_suffix(".parquet")
+    tmp = pq.with_suffix(".parquet.tmp")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, pq)
