@@ -67,11 +67,12 @@ def measure(suite, samples: int, chunk_size=None) -> dict:
     for i in range(samples):
         jax.block_until_ready(one(*args(i)))
     single = (time.time() - t0) / samples
-    seq = single * suite.runs + compile_s
-    steps = suite.runs * suite.iterations * suite.batch_episodes * 100
+    n_runs = res.summary["runs"]
+    seq = single * n_runs + compile_s
+    steps = n_runs * suite.iterations * suite.batch_episodes * 100
     return {
         "suite": suite.name,
-        "runs": suite.runs,
+        "runs": n_runs,
         "iterations": suite.iterations,
         "changes": suite.changes,
         "seeds": suite.seeds,
@@ -83,6 +84,11 @@ def measure(suite, samples: int, chunk_size=None) -> dict:
         "sequential_samples": samples,
         "sequential_estimate_s": seq,
         "speedup": seq / sweep_wall,
+        # the sweep's wall includes pretraining and two compiles; the adaptation phase
+        # alone (its compile included) against the same runs done one by one:
+        "sweep_pretrain_s": res.summary["pretrain_seconds_this_session"],
+        "sweep_adapt_compute_s": res.summary["compute_seconds_this_session"],
+        "speedup_adaptation_only": seq / max(res.summary["compute_seconds_this_session"], 1e-9),
     }
 
 
