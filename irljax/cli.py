@@ -202,7 +202,7 @@ def _validate(suites, method_ov, config_ov, out=None, changes=None):
 
     for s in suites:
         check_memory(s)
-        train_config(s, **config_ov)
+        train_config(s, method_overrides=method_ov, **config_ov)
         train_config(s, pretrain=True, **config_ov)
         method_table(s, method_ov)
         if changes is not None and not all(0 <= c < s.changes for c in changes):

@@ -27,6 +27,14 @@ from irljax.methods import (
     WEIGHT_RWR2,
     MethodParams,
 )
+from irljax.rollout import (
+    CURRENT,
+    MIXTURE,
+    RELAXED_NET,
+    REUSED,
+    UNIFORM,
+    discounted_reward_to_go,
+)
 
 
 # -- the behaviour policy -----------------------------------------------------
@@ -54,8 +62,6 @@ def choose_behaviour(
     old policy (Algorithm 4: pick old with softmax(nu * scores), reuse with prob psi);
     otherwise the current policy.
     """
-    from irljax.rollout import CURRENT, MIXTURE, RELAXED_NET, REUSED, UNIFORM
-
     k_choose, k_psi, k_mix = jax.random.split(key, 3)
     relax = episodes_seen < method.relaxed_episodes
     p_old = reuse_probability(scores, method.reuse_temperature)
@@ -108,8 +114,6 @@ def behaviour_log_ratio(
     Returns:
       (logp_behaviour [m, T] per step, log_prefix_ratio [m, T]).
     """
-    from irljax.rollout import CURRENT, MIXTURE
-
     uni = behaviour.uniform_episodes[:, None]
     logp_beh = jnp.where(uni, log_uniform, logp_net)
     prefix = jnp.cumsum((logp_target - logp_beh) * mask, axis=-1)
@@ -130,8 +134,6 @@ def importance_ratio(
     """The [m, T] ratios an iteration's learning signal uses: 1 for an on-policy batch,
     else :func:`per_decision_ratio` of the behaviour's densities
     (:func:`behaviour_log_ratio`)."""
-    from irljax.rollout import CURRENT
-
     logp_beh, prefix = behaviour_log_ratio(
         logp_target, logp_net, log_uniform, mask, behaviour, method
     )
@@ -302,8 +304,6 @@ def learning_signal(
     Returns:
       (coefficients [m, T] without gradient, episode weights [m]).
     """
-    from irljax.rollout import discounted_reward_to_go
-
     rtg = discounted_reward_to_go(rewards, mask, method.gamma)
     returns = rtg[:, 0]
     kind = method.weight_kind
@@ -354,8 +354,6 @@ def update_score(score, used, batch_return):
 def update_scores(scores, used, batch_score, code):
     """Algorithm 4's bookkeeping: the reused (old) policy's score when ``code`` is
     REUSED, else the current policy's. scores, used: [2] (old, current)."""
-    from irljax.rollout import REUSED
-
     reused = code == REUSED
     s_old, u_old = update_score(scores[0], used[0], batch_score)
     s_new, u_new = update_score(scores[1], used[1], batch_score)

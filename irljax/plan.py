@@ -28,10 +28,14 @@ class Variant:
     values: dict
 
 
-def train_config(suite: Suite, pretrain: bool = False, **config_overrides) -> TrainConfig:
+def train_config(
+    suite: Suite, pretrain: bool = False, method_overrides: dict | None = None, **config_overrides
+) -> TrainConfig:
     """The static config of a suite's adaptation (or pretraining) program. Pretraining
     runs as many iterations as the longest profile needs; shorter profiles stop updating
-    at their own length (``MethodParams.active_iterations``)."""
+    at their own length (``MethodParams.active_iterations``). ``method_overrides`` (the
+    numbers applied to every variant) can lengthen relaxation, so the target-evaluation
+    window is sized from the variants as they will run."""
     if pretrain:
         iterations = max(pretrain_lengths(suite).values())
     else:
@@ -43,7 +47,7 @@ def train_config(suite: Suite, pretrain: bool = False, **config_overrides) -> Tr
         learner=suite.learner,
     )
     if not pretrain and "target_eval_iterations" not in config_overrides:
-        cfg = cfg.replace(target_eval_iterations=_target_eval_window(suite))
+        cfg = cfg.replace(target_eval_iterations=_target_eval_window(suite, method_overrides))
     return cfg.replace(**config_overrides) if config_overrides else cfg
 
 
@@ -79,11 +83,11 @@ def variants(suite: Suite, method_overrides: dict | None = None) -> list[Variant
     return out
 
 
-def _target_eval_window(suite: Suite) -> int:
+def _target_eval_window(suite: Suite, method_overrides: dict | None = None) -> int:
     """Iterations in which some method may sample from a policy other than the target:
     the longest relaxation, and PRPG's reuse (psi decays geometrically: after 40
     iterations psi <= 0.8^40 < 1e-3)."""
-    vs = variants(suite)
+    vs = variants(suite, method_overrides)
     relax = max(math.ceil(v.values["relaxed_episodes"] / suite.batch_episodes) for v in vs)
     reuse = 40 if any(v.values["reuse_prob"] > 0 for v in vs) else 0
     return int(min(suite.iterations, max(relax, reuse)))
@@ -199,13 +203,14 @@ def adapt_keys(suite: Suite, change: np.ndarray, seed: np.ndarray):
     )
 
 
-RECORDED_FIELDS = 6  # sweep.RESULT_FIELDS: recorded per run and iteration
+# Recorded per run and iteration (the chunks' fields and the tidy table's columns).
+RESULT_FIELDS = ("avg_return", "behaviour_return", "behaviour", "finite", "grad_norm", "ess")
 
 
 def host_bytes_needed(suite: Suite) -> int:
     """Host memory a suite's results need: per run and iteration the recorded fields
     (4 bytes each) and the tidy table (about 100 bytes a row), plus the run index."""
-    per_iteration = 4 * RECORDED_FIELDS + 100
+    per_iteration = 4 * len(RESULT_FIELDS) + 100
     return suite.runs * (suite.iterations * per_iteration + 64)
 
 

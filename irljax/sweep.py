@@ -32,6 +32,7 @@ import numpy as np
 
 from irljax import profiles as P
 from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
+    RESULT_FIELDS,
     Variant,
     adapt_keys,
     auto_chunk_size,
@@ -77,8 +78,6 @@ from irljax.store import (  # noqa: F401
 from irljax.suites import Suite
 from irljax.train import TrainConfig, init_policy_shapes, make_adapt, make_env
 
-RESULT_FIELDS = ("avg_return", "behaviour_return", "behaviour", "finite", "grad_norm", "ess")
-
 
 @dataclasses.dataclass
 class SuiteResult:
@@ -116,7 +115,7 @@ def plan_suite(
     out = pathlib.Path(out)
     config_overrides = config_overrides or {}
     check_memory(suite)
-    cfg = train_config(suite, **config_overrides)
+    cfg = train_config(suite, method_overrides=method_overrides, **config_overrides)
     pre_cfg = train_config(suite, pretrain=True, **config_overrides)
     vs = variants(suite, method_overrides)
     methods, scratch = method_table(suite, method_overrides)
@@ -238,17 +237,19 @@ def _adapt(plan: _Plan, new, theta_prev, progress: bool):
                     "the folder is damaged or from another run"
                 )
 
-    def select(met):
+    fn = sharded_vmap(make_adapt(plan.cfg), plan.mesh)
+
+    def fn_select(*args):  # keep the recorded metrics; final policies stay on device
+        _, met = fn(*args)
         return {k: getattr(met, k) for k in RESULT_FIELDS}
 
-    def fn_select(*args):
-        _, met = fn(*args)
-        return select(met)
-
-    fn = sharded_vmap(make_adapt(plan.cfg), plan.mesh)
     chunk_dir = plan.out / f"chunks{plan.tag}"
+
+    def chunk_path(i):
+        return chunk_dir / f"chunk_{i:05d}"
+
     n_chunks = math.ceil(n_runs / plan.chunk_size)
-    done = sum(exists(chunk_dir / f"chunk_{i:05d}") for i in range(n_chunks))
+    done = sum(exists(chunk_path(i)) for i in range(n_chunks))
     bar = _progress(n_chunks, plan.suite.name, progress, initial=done)
     outs, computed, seconds = _chunked(
         fn_select,
@@ -256,7 +257,7 @@ def _adapt(plan: _Plan, new, theta_prev, progress: bool):
         n_runs,
         plan.chunk_size,
         args_for,
-        path_for=lambda i: chunk_dir / f"chunk_{i:05d}",
+        path_for=chunk_path,
         check=check,
         bar=bar,
     )
@@ -342,6 +343,8 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
     final = pre_returns[np.unique(plan.index["pc"]), -10:]
+    # rows are profile-major: [profiles, changes, last 10 iterations]
+    by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
     pre_ok = np.isfinite(final).all(axis=1)
     dev = plan.mesh.devices.flat[0]
     summary = {
@@ -375,13 +378,9 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "pretrain_nonfinite_policies": int((~pre_ok).sum()),
         "pretrain_final_return_mean": float(final[pre_ok].mean()) if pre_ok.any() else None,
         "pretrain_final_return_by_profile": {
-            p: float(
-                np.nanmean(pre_returns[i * plan.suite.changes : (i + 1) * plan.suite.changes, -10:])
-            )
-            for i, p in enumerate(plan.suite.profiles)
-            if np.isfinite(
-                pre_returns[i * plan.suite.changes : (i + 1) * plan.suite.changes, -10:]
-            ).any()
+            p: float(np.nanmean(last))
+            for p, last in zip(plan.suite.profiles, by_profile, strict=True)
+            if np.isfinite(last).any()
         },
         "target_eval_iterations": cfg.target_eval_iterations,
     }
