@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Paper-scale navigation (Tables I-III, ablation, step-size control; all four profiles)
 # and the parity demos, on one GPU machine, packed for the trip back:
-#   OUT=/some/dir bash benchmarks/gpu_navigation.sh [suites...]
+#   OUT=/some/dir [PARITY=0] bash benchmarks/gpu_navigation.sh [suites...]
 # After each suite the report is rewritten and everything small is packed into
 # $OUT/navigation.tar.gz (tables.md, figures, summaries, compact scores and curves),
 # so a run stopped at its time limit still returns what finished.
@@ -25,6 +25,8 @@ for s in $SUITES; do
     | grep -v 'chunks:' | tee -a "$OUT/log.txt"
   pack
 done
-python3 benchmarks/parity.py --out "$R/parity" --seeds 8 2>&1 | tee -a "$OUT/log.txt"
-pack
+if [ "${PARITY:-1}" = 1 ]; then
+  python3 benchmarks/parity.py --out "$R/parity" --seeds 8 2>&1 | tee -a "$OUT/log.txt"
+  pack
+fi
 ls -la "$OUT"
