@@ -6,15 +6,25 @@ Public API::
 """
 
 from irljax.methods import METHODS, MethodParams, make_method, stack_methods
-from irljax.train import Metrics, TrainConfig, init_policy, make_adapt, make_pretrain
+from irljax.train import (
+    Loop,
+    Metrics,
+    TrainConfig,
+    init_policy,
+    make_adapt,
+    make_loop,
+    make_pretrain,
+)
 
 __all__ = [
     "METHODS",
+    "Loop",
     "MethodParams",
     "Metrics",
     "TrainConfig",
     "init_policy",
     "make_adapt",
+    "make_loop",
     "make_method",
     "make_pretrain",
     "stack_methods",

@@ -24,7 +24,8 @@ Algorithm 3 of the paper, one iteration (``eta`` = episodes seen):
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -150,14 +151,22 @@ def init_policy(config: TrainConfig, key: jax.Array, method: M.MethodParams | No
     )
 
 
-def make_adapt(config: TrainConfig):
-    """Build the pure adaptation function for ``config``.
+class Loop(NamedTuple):
+    """The shared loop as two pure pieces (what :func:`make_adapt` scans, and what a
+    stream of unannounced changes drives itself, :mod:`irljax.stream`).
 
-    Returns:
-      ``adapt(key, env_params, pretrained, method) -> (final_params, Metrics)``:
-      ``pretrained`` is a policy pytree (theta*_{t-1}; ignored when
-      ``method.init_from_pretrained == 0``), ``method`` a ``MethodParams``.
+    init(key, pretrained, method) -> LoopState
+    step(state, n, env_params, pretrained, method) -> (state, Metrics)
+      ``n`` is the iteration index (a scan index, never batched); ``pretrained`` the
+      policy the method's importance weights and reuse refer to (theta*_{t-1}).
     """
+
+    init: Callable[..., LoopState]
+    step: Callable[..., tuple[LoopState, Metrics]]
+
+
+def make_loop(config: TrainConfig) -> Loop:
+    """Build the loop's ``init`` and ``step`` (Algorithm 3, one iteration) for ``config``."""
     env = make_env(config.env)
     horizon = config.horizon or env.horizon
     m = config.batch_episodes
@@ -270,7 +279,7 @@ def make_adapt(config: TrainConfig):
         )
         return new_ls, metrics
 
-    def adapt(key: jax.Array, env_params, pretrained, method: M.MethodParams):
+    def init(key: jax.Array, pretrained, method: M.MethodParams) -> LoopState:
         k_init, k_relax, k_loop = jax.random.split(key, 3)
         fresh = init_params(net, k_init, env.obs_size, method.xavier_init, method.init_log_std)
         params = jax.tree.map(
@@ -288,9 +297,25 @@ def make_adapt(config: TrainConfig):
             used=jnp.zeros(2, jnp.float32),
             key=k_loop,
         )
+        return ls
+
+    return Loop(init, iteration)
+
+
+def make_adapt(config: TrainConfig):
+    """Build the pure adaptation function for ``config``.
+
+    Returns:
+      ``adapt(key, env_params, pretrained, method) -> (final_params, Metrics)``:
+      ``pretrained`` is a policy pytree (theta*_{t-1}; ignored when
+      ``method.init_from_pretrained == 0``), ``method`` a ``MethodParams``.
+    """
+    loop = make_loop(config)
+
+    def adapt(key: jax.Array, env_params, pretrained, method: M.MethodParams):
         ls, metrics = jax.lax.scan(
-            lambda c, n: iteration(c, n, env_params, pretrained, method),
-            ls,
+            lambda c, n: loop.step(c, n, env_params, pretrained, method),
+            loop.init(key, pretrained, method),
             jnp.arange(config.iterations),
         )
         return ls.params, metrics
