@@ -165,6 +165,97 @@ class Loop(NamedTuple):
     step: Callable[..., tuple[LoopState, Metrics]]
 
 
+# -- the pieces of one iteration (pure; make_loop's step composes them) --------
+class Signal(NamedTuple):
+    """What a batch teaches the current policy (``old``: the policy before this
+    iteration's step), all without gradient: its per-step densities (the KL's reference
+    and the surrogate's denominator), the importance ratios and the surrogate's
+    coefficients. Shapes [m, T], except ``weights`` [m] (the episode weights)."""
+
+    mean_old: jax.Array
+    log_std_old: jax.Array
+    logp_old: jax.Array
+    ratio: jax.Array
+    coef: jax.Array
+    weights: jax.Array
+
+
+def behaviour_of(key, ls: LoopState, pretrained, method: M.MethodParams, m: int) -> M.Behaviour:
+    """Algorithm 3's behaviour policy for the iteration at ``ls`` (relaxed, reused or
+    current: :func:`irljax.methods.choose_behaviour`)."""
+    return M.choose_behaviour(
+        key, method, ls.params, ls.relaxed_net, pretrained, ls.episodes_seen, ls.scores, ls.psi, m
+    )
+
+
+def target_return(
+    n, eval_until: int, iterations: int, code, batch_return, sample_current: Callable[[], Batch]
+) -> jax.Array:
+    """The iteration's score: the target policy's mean return. An on-policy batch is
+    its own score; otherwise the current policy is sampled once more
+    (``sample_current``), in the first ``eval_until`` iterations only (static)."""
+
+    def evaluate():
+        again = sample_current().rewards.sum(-1).mean()
+        return jnp.where(code == CURRENT, batch_return, again)
+
+    if eval_until >= iterations:
+        return evaluate()
+    if eval_until == 0:
+        return batch_return
+    # n is the scan index, never batched: a real branch even under vmap
+    return jax.lax.cond(n < eval_until, evaluate, lambda: batch_return)
+
+
+def batch_signal(
+    net, env, params, beh: M.Behaviour, batch: Batch, u, method: M.MethodParams
+) -> Signal:
+    """Importance ratios (eq. 11 and alternatives) and the learning signal (eqs. 12,
+    13, RWR) of ``batch`` for the current ``params``, normalised for the surrogate."""
+    mean_old, log_std_old = distribution(net, params, batch.obs, method.tanh_mean)
+    logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
+    mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
+    logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
+    log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
+    ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
+    coef, weights = M.learning_signal(
+        batch.rewards, batch.mask, ratio, u, jnp.exp(log_std_old).mean(), method
+    )
+    coef = coef / M.loss_normaliser(batch.mask, method)
+    return Signal(mean_old, log_std_old, logp_old, ratio, coef, weights)
+
+
+def batch_objective(net, batch: Batch, sig: Signal, method: M.MethodParams) -> Objective:
+    """The learner's objective: the surrogate ``sum c_t A_t pi(a_t|s_t) / pi_old`` (its
+    gradient at the current params is ``sum coef * grad log pi``, eqs. 11, 13) and the
+    mean KL from the current policy over the batch's valid steps."""
+
+    def surrogate(p):
+        mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
+        return jnp.sum(
+            jnp.exp(gaussian_logp(mean, log_std, batch.actions) - sig.logp_old) * sig.coef
+        )
+
+    def kl(p):
+        mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
+        kls = gaussian_kl(sig.mean_old, sig.log_std_old, mean, log_std) * batch.mask
+        return kls.sum() / jnp.maximum(batch.mask.sum(), 1.0)
+
+    return Objective(surrogate, kl)
+
+
+def keep_unless(active, new, old):
+    """``new`` where ``active`` else ``old``, leaf by leaf (an inactive iteration,
+    ``n >= method.active_iterations``, makes no update)."""
+    return jax.tree.map(lambda a, b: jnp.where(active, a, b), new, old)
+
+
+def all_finite(score, params) -> jax.Array:
+    """bool []: the score and every parameter are finite."""
+    leaves = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(params)]
+    return jnp.isfinite(score) & jnp.all(jnp.stack(leaves))
+
+
 def make_loop(config: TrainConfig) -> Loop:
     """Build the loop's ``init`` and ``step`` (Algorithm 3, one iteration) for ``config``."""
     env = make_env(config.env)
@@ -178,7 +269,7 @@ def make_loop(config: TrainConfig) -> Loop:
         else config.target_eval_iterations
     )
 
-    def sample(key, env_params, net_params, uniform, method):
+    def sample(key, env_params, net_params, uniform, method) -> Batch:
         def policy_fn(p, obs):
             return distribution(net, p, obs, method.tanh_mean)
 
@@ -196,70 +287,29 @@ def make_loop(config: TrainConfig) -> Loop:
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):
         key, k_eval, k_beh, k_roll = jax.random.split(ls.key, 4)
-        beh = M.choose_behaviour(
-            k_beh,
-            method,
-            ls.params,
-            ls.relaxed_net,
-            pretrained,
-            ls.episodes_seen,
-            ls.scores,
-            ls.psi,
-            m,
-        )
-        batch: Batch = sample(k_roll, env_params, beh.net, beh.uniform_episodes, method)
+        beh = behaviour_of(k_beh, ls, pretrained, method, m)
+        batch = sample(k_roll, env_params, beh.net, beh.uniform_episodes, method)
         batch_return = batch.rewards.sum(-1).mean()
-
-        def target_eval():
-            again = sample(k_eval, env_params, ls.params, False, method).rewards.sum(-1).mean()
-            return jnp.where(beh.code == CURRENT, batch_return, again)
-
-        if eval_until >= config.iterations:
-            target_return = target_eval()
-        elif eval_until == 0:
-            target_return = batch_return
-        else:  # n is the scan index, never batched: a real branch even under vmap
-            target_return = jax.lax.cond(n < eval_until, target_eval, lambda: batch_return)
-        # importance ratios and the learning signal (no gradient)
-        mean_old, log_std_old = distribution(net, ls.params, batch.obs, method.tanh_mean)
-        logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
-        mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
-        logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
-        log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
-        ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
-        coef, weights = M.learning_signal(
-            batch.rewards, batch.mask, ratio, ls.u, jnp.exp(log_std_old).mean(), method
+        score = target_return(
+            n,
+            eval_until,
+            config.iterations,
+            beh.code,
+            batch_return,
+            lambda: sample(k_eval, env_params, ls.params, False, method),
         )
-        coef = coef / M.loss_normaliser(batch.mask, method)
-
-        def surrogate(p):  # gradient at p = params: sum coef * grad log pi (eqs. 11, 13)
-            mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
-            return jnp.sum(jnp.exp(gaussian_logp(mean, log_std, batch.actions) - logp_old) * coef)
-
-        def kl(p):
-            mean, log_std = distribution(net, p, batch.obs, method.tanh_mean)
-            kls = gaussian_kl(mean_old, log_std_old, mean, log_std) * batch.mask
-            return kls.sum() / jnp.maximum(batch.mask.sum(), 1.0)
-
-        params, opt_state, info = learner.step(
-            ls.params, ls.opt_state, Objective(surrogate, kl), method
-        )
-        active = n < method.active_iterations
-        params, opt_state = jax.tree.map(
-            lambda new, old: jnp.where(active, new, old),
-            (params, opt_state),
-            (ls.params, ls.opt_state),
+        sig = batch_signal(net, env, ls.params, beh, batch, ls.u, method)
+        objective = batch_objective(net, batch, sig, method)
+        params, opt_state, info = learner.step(ls.params, ls.opt_state, objective, method)
+        params, opt_state = keep_unless(
+            n < method.active_iterations, (params, opt_state), (ls.params, ls.opt_state)
         )
         scores, used = M.update_scores(
             ls.scores, ls.used, batch_return + method.reuse_score_shift, beh.code
         )
-        finite = jnp.isfinite(target_return) & jnp.all(
-            jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(params)])
-        )
-        new_ls = LoopState(
+        new_ls = ls.replace(
             params=params,
             opt_state=opt_state,
-            relaxed_net=ls.relaxed_net,
             episodes_seen=ls.episodes_seen + m,
             u=ls.u + method.du,
             psi=ls.psi * method.reuse_decay,
@@ -268,14 +318,14 @@ def make_loop(config: TrainConfig) -> Loop:
             key=key,
         )
         metrics = Metrics(
-            avg_return=target_return,
+            avg_return=score,
             behaviour_return=batch_return,
             behaviour=beh.code,
-            mean_weight_max=weights.max(),
+            mean_weight_max=sig.weights.max(),
             episode_length=batch.mask.sum(-1).mean(),
             grad_norm=info.grad_norm,
-            ess=M.effective_sample_size(ratio, batch.mask),
-            finite=finite,
+            ess=M.effective_sample_size(sig.ratio, batch.mask),
+            finite=all_finite(score, params),
         )
         return new_ls, metrics
 
