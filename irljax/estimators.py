@@ -104,7 +104,8 @@ def behaviour_log_ratio(
     product over steps, so the cumulative log ratio is a cumulative sum. For the
     defensive mixture (RELAX_MIXTURE) the episode's component is drawn once, so the
     prefix density is ``eps * U(a_0..a_t) + (1 - eps) * pi_theta(a_0..a_t)`` (see
-    :func:`mixture_log_ratio`).
+    :func:`mixture_log_ratio`). An on-policy batch (CURRENT) needs no ratio at all:
+    :func:`importance_ratio` sets it to 1, for every ratio kind.
 
     Args:
       logp_target: [m, T] log pi_theta(a_t|s_t) at sampling time.
@@ -119,7 +120,6 @@ def behaviour_log_ratio(
     prefix = jnp.cumsum((logp_target - logp_beh) * mask, axis=-1)
     mix = mixture_log_ratio(logp_target, log_uniform, mask, method.relax_mix)
     prefix = jnp.where(behaviour.code == MIXTURE, mix, prefix)
-    prefix = jnp.where(behaviour.code == CURRENT, 0.0, prefix)
     return jax.lax.stop_gradient(logp_beh), jax.lax.stop_gradient(prefix)
 
 
@@ -131,8 +131,10 @@ def importance_ratio(
     behaviour: Behaviour,
     method: MethodParams,
 ) -> jax.Array:
-    """The [m, T] ratios an iteration's learning signal uses: 1 for an on-policy batch,
-    else :func:`per_decision_ratio` of the behaviour's densities
+    """The [m, T] ratios an iteration's learning signal uses: exactly 1 for an on-policy
+    batch (CURRENT; the one place that case is handled: the reference kind's per-step
+    standardisation would turn equal densities into 0, and a ratio_clip below 1 would
+    truncate them), else :func:`per_decision_ratio` of the behaviour's densities
     (:func:`behaviour_log_ratio`)."""
     logp_beh, prefix = behaviour_log_ratio(
         logp_target, logp_net, log_uniform, mask, behaviour, method
