@@ -1,6 +1,8 @@
 """What a suite runs: the variants (profiles x methods + the lr grid), their stacked
 ``MethodParams``, the env params of every (profile, change), the run axis and its keys,
-and the checks that refuse impossible sizes before anything is allocated.
+the checks that refuse impossible sizes before anything is allocated, and
+:func:`plan_suite`, which puts it all together (everything that can fail on bad input
+fails there, before anything is compiled).
 """
 
 from __future__ import annotations
@@ -8,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import pathlib
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +19,8 @@ import numpy as np
 
 from irljax import methods as M
 from irljax import profiles as P
+from irljax.sharding import make_mesh
+from irljax.store import recorded_chunk_size
 from irljax.suites import Suite
 from irljax.train import TrainConfig, make_env
 
@@ -228,3 +234,62 @@ def check_memory(suite: Suite, fraction: float = 0.8) -> None:
             f"{total / 2**30:.1f} GiB. Use fewer --changes/--seeds/methods/profiles, or run "
             "changes separately with `irljax run SUITE --change I`."
         )
+
+
+@dataclasses.dataclass
+class Plan:
+    """A suite made concrete: configs, variants, stacked methods, the run index, the
+    chunking and the mesh (what :func:`plan_suite` checked; what the phases read)."""
+
+    suite: Suite
+    out: pathlib.Path
+    cfg: TrainConfig
+    pre_cfg: TrainConfig
+    variants: list[Variant]
+    methods: Any  # stacked MethodParams [V]
+    scratch: Any  # stacked MethodParams [P]
+    index: dict[str, np.ndarray]
+    chunk_size: int
+    batch: int
+    mesh: Any
+    tag: str
+    method_overrides: dict | None = None
+
+
+def plan_suite(
+    suite, out, chunk_size, method_overrides, config_overrides, changes_subset, devices
+) -> Plan:
+    """Everything that can fail on bad input, checked before anything is compiled."""
+    out = pathlib.Path(out)
+    config_overrides = config_overrides or {}
+    check_memory(suite)
+    cfg = train_config(suite, method_overrides=method_overrides, **config_overrides)
+    pre_cfg = train_config(suite, pretrain=True, **config_overrides)
+    vs = variants(suite, method_overrides)
+    methods, scratch = method_table(suite, method_overrides)
+    if chunk_size is not None and (
+        isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
+    ):
+        raise ValueError(f"chunk size must be a positive integer, got {chunk_size!r}")
+    index = run_index(suite, vs)
+    if changes_subset is not None:
+        if not changes_subset:
+            raise ValueError("changes_subset is empty; give at least one change index")
+        bad = [c for c in changes_subset if not 0 <= c < suite.changes]
+        if bad:
+            raise ValueError(f"change index {bad} out of range 0..{suite.changes - 1}")
+        keep = np.isin(index["change"], changes_subset)
+        index = {k: v[keep] for k, v in index.items()}
+    mesh = make_mesh(devices)
+    n_dev = mesh.devices.size
+    if chunk_size is None:
+        chunk_size = recorded_chunk_size(out)
+    if chunk_size is None:
+        chunk_size = auto_chunk_size(
+            suite, n_dev, mesh.devices.flat[0].platform, index["method"].size
+        )
+    # The compiled batch is the chunk padded to a multiple of the device count, so a
+    # folder can be resumed on another number of devices.
+    batch = int(math.ceil(chunk_size / n_dev) * n_dev)
+    tag = "" if changes_subset is None else "_changes_" + "-".join(map(str, changes_subset))
+    return Plan(suite, out, cfg, pre_cfg, vs, methods, scratch, index, chunk_size, batch, mesh, tag)

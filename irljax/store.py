@@ -251,3 +251,40 @@ def write_tidy(path: pathlib.Path, plan, gathered) -> None:
     tmp = pq.with_suffix(".parquet.tmp")
     df.to_parquet(tmp, index=False)
     os.replace(tmp, pq)
+
+
+def write_json(path: pathlib.Path, obj) -> None:
+    """Write ``obj`` as indented JSON, atomically (a temporary file renamed)."""
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(obj, indent=2))
+    os.replace(tmp, path)
+
+
+def recorded_chunk_size(out: pathlib.Path) -> int | None:
+    """The chunk size in ``out``'s manifest (a resumed folder keeps its own); None for a
+    new folder or an unreadable manifest (:func:`check_or_write_manifest` then says why)."""
+    path = out / "manifest.json"
+    if not path.exists():
+        return None
+    try:
+        return int(json.loads(path.read_text())["chunk_size"])
+    except Exception:
+        return None
+
+
+def add_session(summary: dict, path: pathlib.Path, wall, seconds, runs: int, pre_seconds) -> dict:
+    """``summary`` with the sessions recorded in the summary file at ``path`` (a resumed
+    sweep reports the time of every session that computed), this one appended when it
+    computed anything, and their totals."""
+    sessions = []
+    if path.exists():
+        try:
+            sessions = json.loads(path.read_text()).get("sessions", [])
+        except json.JSONDecodeError:
+            sessions = []
+    if runs or pre_seconds:
+        sessions.append({"wall_seconds": wall, "compute_seconds": seconds, "runs": runs})
+    summary["sessions"] = sessions
+    summary["wall_seconds_all_sessions"] = sum(x["wall_seconds"] for x in sessions)
+    summary["compute_seconds_all_sessions"] = sum(x["compute_seconds"] for x in sessions)
+    return summary

@@ -20,7 +20,6 @@ this module strings them together as plan -> pretrain -> adapt -> summarise.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import pathlib
@@ -33,6 +32,7 @@ import numpy as np
 from irljax import profiles as P
 from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     RESULT_FIELDS,
+    Plan,
     Variant,
     adapt_keys,
     auto_chunk_size,
@@ -41,6 +41,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     env_with_overrides,
     host_bytes_needed,
     method_table,
+    plan_suite,
     pretrain_keys,
     pretrain_lengths,
     profile_change_params,
@@ -65,6 +66,7 @@ from irljax.store import (  # noqa: F401
     CheckpointError,
     _diff_paths,
     _lock,
+    add_session,
     check_or_write_manifest,
     code_version,
     exists,
@@ -73,10 +75,11 @@ from irljax.store import (  # noqa: F401
     save_tree,
     tidy_frame,
     tree_digest,
+    write_json,
     write_tidy,
 )
 from irljax.suites import Suite
-from irljax.train import TrainConfig, init_policy_shapes, make_adapt, make_env
+from irljax.train import init_policy_shapes, make_adapt, make_env
 
 
 @dataclasses.dataclass
@@ -91,69 +94,7 @@ class SuiteResult:
     labels: list[tuple[str, str]]  # (profile, method) of each variant
 
 
-@dataclasses.dataclass
-class _Plan:
-    suite: Suite
-    out: pathlib.Path
-    cfg: TrainConfig
-    pre_cfg: TrainConfig
-    variants: list[Variant]
-    methods: Any  # stacked MethodParams [V]
-    scratch: Any  # stacked MethodParams [P]
-    index: dict[str, np.ndarray]
-    chunk_size: int
-    batch: int
-    mesh: Any
-    tag: str
-    method_overrides: dict | None = None
-
-
-def plan_suite(
-    suite, out, chunk_size, method_overrides, config_overrides, changes_subset, devices
-) -> _Plan:
-    """Everything that can fail on bad input, checked before anything is compiled."""
-    out = pathlib.Path(out)
-    config_overrides = config_overrides or {}
-    check_memory(suite)
-    cfg = train_config(suite, method_overrides=method_overrides, **config_overrides)
-    pre_cfg = train_config(suite, pretrain=True, **config_overrides)
-    vs = variants(suite, method_overrides)
-    methods, scratch = method_table(suite, method_overrides)
-    if chunk_size is not None and (
-        isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
-    ):
-        raise ValueError(f"chunk size must be a positive integer, got {chunk_size!r}")
-    index = run_index(suite, vs)
-    if changes_subset is not None:
-        if not changes_subset:
-            raise ValueError("changes_subset is empty; give at least one change index")
-        bad = [c for c in changes_subset if not 0 <= c < suite.changes]
-        if bad:
-            raise ValueError(f"change index {bad} out of range 0..{suite.changes - 1}")
-        keep = np.isin(index["change"], changes_subset)
-        index = {k: v[keep] for k, v in index.items()}
-    mesh = make_mesh(devices)
-    n_dev = mesh.devices.size
-    existing = out / "manifest.json"
-    if existing.exists() and chunk_size is None:
-        try:
-            chunk_size = int(json.loads(existing.read_text())["chunk_size"])
-        except Exception:
-            chunk_size = None
-    if chunk_size is None:
-        chunk_size = auto_chunk_size(
-            suite, n_dev, mesh.devices.flat[0].platform, index["method"].size
-        )
-    # The compiled batch is the chunk padded to a multiple of the device count, so a
-    # folder can be resumed on another number of devices.
-    batch = int(math.ceil(chunk_size / n_dev) * n_dev)
-    tag = "" if changes_subset is None else "_changes_" + "-".join(map(str, changes_subset))
-    return _Plan(
-        suite, out, cfg, pre_cfg, vs, methods, scratch, index, chunk_size, batch, mesh, tag
-    )
-
-
-def _pretrain(plan: _Plan, prev, progress: bool):
+def _pretrain(plan: Plan, prev, progress: bool):
     """Phase 1: one pretrained policy per (profile, change) that some run needs, one
     program. Returns policies and curves for every row of :func:`profile_change_params`
     (rows no run needs, e.g. other changes under ``--change``, stay zero)."""
@@ -213,7 +154,7 @@ def _pretrain(plan: _Plan, prev, progress: bool):
     return theta, returns, seconds
 
 
-def _adapt(plan: _Plan, new, theta_prev, progress: bool):
+def _adapt(plan: Plan, new, theta_prev, progress: bool):
     """Phase 2: every run (variant x change x seed) in chunks, each chunk checkpointed."""
     idx = plan.index
     n_runs = idx["method"].size
@@ -384,34 +325,16 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         },
         "target_eval_iterations": cfg.target_eval_iterations,
     }
-    path = plan.out / f"summary{plan.tag}.json"
-    if path.exists():
-        # Sessions add up: a resumed sweep reports the time of every session that computed.
-        try:
-            old = json.loads(path.read_text())
-            summary["sessions"] = old.get("sessions", [])
-        except json.JSONDecodeError:
-            summary["sessions"] = []
-    else:
-        summary["sessions"] = []
-    if computed or pre_seconds:
-        summary["sessions"].append(
-            {"wall_seconds": wall, "compute_seconds": seconds, "runs": int(computed)}
-        )
-    summary["wall_seconds_all_sessions"] = sum(x["wall_seconds"] for x in summary["sessions"])
-    summary["compute_seconds_all_sessions"] = sum(x["compute_seconds"] for x in summary["sessions"])
-    return summary
+    return add_session(
+        summary, plan.out / f"summary{plan.tag}.json", wall, seconds, int(computed), pre_seconds
+    )
 
 
 def _write_outputs(plan, gathered, summary) -> None:
     if jax.process_index() != 0:
         return
-    path = plan.out / f"summary{plan.tag}.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, path)
-    name = "runs.csv" if not plan.tag else f"runs{plan.tag}.csv"
-    write_tidy(plan.out / name, plan, gathered)
+    write_json(plan.out / f"summary{plan.tag}.json", summary)
+    write_tidy(plan.out / ("runs.csv" if not plan.tag else f"runs{plan.tag}.csv"), plan, gathered)
 
 
 def measure_seconds_per_iteration(adapt, new, theta_prev, plan, repeats: int = 1):
