@@ -225,22 +225,31 @@ def _navigation(name: str) -> Profile:
 
 # -- MuJoCo (Tables IV, V) -------------------------------------------------------
 # The authors' scripts (reacher_v*.sh, swimmer.sh, hopper.sh, cheetah.sh): pretraining
-# iterations. HalfCheetah's 2000 is capped at 500 here (SPEC s.9: 2000 x 20 changes x 4
-# profiles is hours of GPU); the cap is stated wherever its numbers are reported.
+# iterations. HalfCheetah's 2000 x 20 changes x 5 seeds is hours of GPU (SPEC s.9): a
+# GPU run states the reduced length it used (--pretrain-iterations).
 _MUJOCO_PRETRAIN = {
     "reacher-I": 500,
     "reacher-II": 500,
     "reacher-III": 500,
+    "reacher-II-wide": 500,
+    "reacher-III-wide": 500,
     "swimmer": 100,
     "hopper": 500,
-    "halfcheetah": 500,
+    "hopper-released": 500,
+    "halfcheetah": 2000,
 }
 _MODERN_MUJOCO_PRETRAIN = {
     "reacher-I": 500,
     "reacher-II": 500,
     "reacher-III": 500,
+    "reacher-II-wide": 500,
+    "reacher-III-wide": 500,
     "*": 300,
 }
+# Suites on the Hopper asset: the authors' IW direction there is IW_INV False.
+_HOPPER_SUITES = ("hopper", "hopper-released")
+# Every profile: the released Hopper reward (max(0, 2.15 - ...) with fall termination).
+_RELEASED = {"hopper-released": dict(released_reward=1.0)}
 
 
 def _mujoco(name: str, suite_kind: str) -> Profile:
@@ -254,13 +263,14 @@ def _mujoco(name: str, suite_kind: str) -> Profile:
     )
     sources["relaxed_episodes"] = "paper Sec. IV-C: k = 200 burn-in episodes, m = 50"
     sources["pretrain_iterations"] = (
-        "the authors' scripts: Reacher 500, Swimmer 100, Hopper 500, HalfCheetah 2000 "
-        "(capped at 500 here)"
+        "the authors' scripts: Reacher 500, Swimmer 100, Hopper 500, HalfCheetah 2000"
         if name != "modern"
         else "ours: Reacher 500, locomotion 300"
     )
     pretrain = _MUJOCO_PRETRAIN if name != "modern" else _MODERN_MUJOCO_PRETRAIN
-    env: dict = {}
+    env: dict = dict(_RELEASED)
+    # The authors' mechanism under this profile's learner, with their Hopper direction.
+    ref_hopper = {"proposed-ref": dict(iw_invert=0.0)}
     if name in ("paper", "corrected"):
         learner["max_kl"] = 1e-3
         sources["max_kl"] = "paper silent on TRPO's step; the authors' trpo.py: max_kl 1e-3"
@@ -268,7 +278,7 @@ def _mujoco(name: str, suite_kind: str) -> Profile:
         if name == "corrected":
             methods.update({k: dict(_CORRECTED_RELAX) for k in ("proposed", "pr", "pr+iw")})
             methods["prpg"] = dict(ratio_kind=M.RATIO_PER_DECISION, ratio_clip=INF)
-        table = {"*": methods}
+        table = {"*": methods, **{h: {**methods, **ref_hopper} for h in _HOPPER_SUITES}}
     elif name == "public-code":
         learner["max_kl"] = 1e-3
         sources["max_kl"] = "algorithms/trpo.py: max_kl 1e-3, cg_iters 10, cg_damping 1e-2"
@@ -281,12 +291,13 @@ def _mujoco(name: str, suite_kind: str) -> Profile:
             "prpg": dict(ratio_kind=M.RATIO_REFERENCE),
         }
         hopper = {k: dict(v, iw_invert=0.0) for k, v in methods.items() if "weight_kind" in v}
-        table = {"*": methods, "hopper": {**methods, **hopper}}
+        table = {"*": methods, **{h: {**methods, **hopper} for h in _HOPPER_SUITES}}
         sources["relaxed_episodes"] = "main.py: RELAX_ITERS = 0 on every MuJoCo task"
         sources["weight_kind"] = "trpo.py / reinforce.py: the reference IW; IW_INV False on Hopper"
         sources["prpg"] = "main.py: NU 0.5 on locomotion, 0.8 on Reacher; RMAX 200"
         before = dict(reward_before_step=1.0)
         env = {
+            **env,
             "reacher-I": before,
             "reacher-II": dict(before, ctrl_cost=1.0, target=0.1),
             "reacher-III": dict(before, ctrl_cost=1.0),
@@ -296,14 +307,21 @@ def _mujoco(name: str, suite_kind: str) -> Profile:
         sources["ctrl_cost"] = "mujoco/reacher.py: 0.01 on Type I, 1.0 on Types II/III"
         sources["reward_before_step"] = "mujoco/reacher.py: the distance before the step"
         sources["target"] = "mujoco/reacher.py: Type II target fixed at (0.1, 0.1)"
-        sources["hopper reward"] = (
-            "Table V's form -|v - v_goal| - 0.05|a|^2 (Table V's returns are negative); the "
-            "released max(0, 2.15 - ...) with fall termination: --env-set released_reward=1"
-        )
     else:  # modern
         methods = {k: dict(ratio_clip=INF) for k in ("proposed", "pr", "pr+iw", "prpg")}
-        table = {"*": methods}
+        table = {"*": methods, **{h: {**methods, **ref_hopper} for h in _HOPPER_SUITES}}
         sources["max_kl"] = "ours: 0.01 (TRPO's usual bound)"
+    sources["hopper reward"] = (
+        "suite hopper: Table V's form -|v - v_goal| - 0.05|a|^2 (Table V's returns are "
+        "negative); suite hopper-released: the released code's max(0, 2.15 - |v - v_goal| "
+        "- 0.05|a|^2) with gym's fall termination (myrllib/envs/mujoco/hopper.py), every "
+        "profile"
+    )
+    if name != "public-code":
+        sources["proposed-ref"] = (
+            "the authors' IW (reference form, no relaxation on MuJoCo) under this profile's "
+            "learner; IW_INV False on the Hopper suites as in their main.py"
+        )
     return Profile(name, base.summary, learner, table, env, pretrain, sources)
 
 

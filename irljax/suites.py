@@ -23,7 +23,24 @@ NAV_METHODS = (
     "pr-ref",
     "iw-ref",
 )
-MUJOCO_METHODS = ("random", "pretrained", "prpg", "proposed", "pr", "iw")
+# MuJoCo: Tables IV-V's four, the ablation's PR and IW, and the authors' mechanism under
+# the paper's learner (``proposed-ref``; ``pr-ref``/``iw-ref`` add nothing there: the
+# authors never relax on MuJoCo, so both equal ``pretrained``/``proposed-ref`` with
+# gamma 0.95).
+MUJOCO_METHODS = ("random", "pretrained", "prpg", "proposed", "pr", "iw", "proposed-ref")
+# The authors' adaptation iterations (reacher_v*.sh, swimmer.sh, hopper.sh, cheetah.sh);
+# the paper states Reacher's 500 only.
+MUJOCO_ITERATIONS = {
+    "reacher-I": 500,
+    "reacher-II": 500,
+    "reacher-III": 500,
+    "reacher-II-wide": 500,
+    "reacher-III-wide": 500,
+    "swimmer": 100,
+    "hopper": 500,
+    "hopper-released": 500,
+    "halfcheetah": 2000,
+}
 # The authors' mechanisms under another learner: only where they differ from what
 # the profile's own method names mean.
 REF_METHODS = ("proposed-ref", "pr-ref", "iw-ref")
@@ -101,8 +118,37 @@ class Suite:
 
     def profile_methods(self, profile: str) -> tuple[str, ...]:
         """The method names run under ``profile`` (the authors' ``-ref`` mechanisms only
-        under profiles whose own names mean something else)."""
-        return tuple(m for m in self.methods if m not in REF_METHODS or profile in REF_PROFILES)
+        under profiles whose own names mean something else).
+
+        On MuJoCo a method whose numbers equal an earlier one's under the profile is not
+        run again (under ``public-code`` the authors never relax there, so ``pr`` is
+        ``pretrained`` and ``iw`` is ``proposed``): :meth:`aliases` names them."""
+        names = tuple(m for m in self.methods if m not in REF_METHODS or profile in REF_PROFILES)
+        if self.suite_kind == "navigation":
+            return names
+        dup = self.aliases(profile)
+        return tuple(m for m in names if m not in dup)
+
+    def aliases(self, profile: str) -> dict[str, str]:
+        """{method: the earlier method with the same numbers} under ``profile`` (MuJoCo
+        suites only; navigation runs every name)."""
+        if self.suite_kind == "navigation":
+            return {}
+        from irljax import profiles as P
+
+        prof = P.get_profile(profile, self.suite_kind)
+        seen: dict[tuple, str] = {}
+        out = {}
+        for m in self.methods:
+            if m in REF_METHODS and profile not in REF_PROFILES:
+                continue
+            v = P.method_values(prof, self.name, m, self.suite_kind)
+            key = tuple(sorted(v.items()))
+            if key in seen:
+                out[m] = seen[key]
+            else:
+                seen[key] = m
+        return out
 
     @property
     def runs(self) -> int:
@@ -124,27 +170,39 @@ SUITES: dict[str, Suite] = {
         "nav-III", "nav-III", iterations=100, pretrain_iterations=None, batch_episodes=20
     ),
 }
-for _t in ("I", "II", "III"):
+# MuJoCo suites run no step-size grid (TRPO's step is its KL bound, not lr; Reacher's
+# grid is available with --lr-grid).
+for _t in ("I", "II", "III", "II-wide", "III-wide"):
     SUITES[f"reacher-{_t}"] = Suite(
         f"reacher-{_t}",
         f"reacher-{_t}",
-        iterations=500,
+        iterations=MUJOCO_ITERATIONS[f"reacher-{_t}"],
         pretrain_iterations=None,
         batch_episodes=50,
         methods=MUJOCO_METHODS,
         suite_kind="mujoco-reacher",
+        lr_grid=(),
     )
-for _e in ("swimmer", "hopper", "halfcheetah"):
+# ``hopper-released``: the Hopper task with the authors' released reward and fall
+# termination (every profile; SPEC s.9), beside ``hopper`` (Table V's form).
+for _e, _env in (
+    ("swimmer", "swimmer"),
+    ("hopper", "hopper"),
+    ("hopper-released", "hopper"),
+    ("halfcheetah", "halfcheetah"),
+):
     SUITES[_e] = Suite(
         _e,
-        _e,
-        iterations=200,
+        _env,
+        iterations=MUJOCO_ITERATIONS[_e],
         pretrain_iterations=None,
         batch_episodes=50,
         methods=MUJOCO_METHODS,
         suite_kind="mujoco",
         learner="trpo",
+        lr_grid=(),
     )
+MUJOCO_SUITES = tuple(MUJOCO_ITERATIONS)
 
 NAVIGATION_SUITES = ("nav-I", "nav-II", "nav-III")
 
