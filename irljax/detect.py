@@ -8,6 +8,10 @@ tolerated drift, the statistic ``g_t = max(0, g_{t-1} + (m_t - x_t) - delta)`` (
 of drops below the running mean) raises an alarm when ``g_t > lam``. After an alarm the
 detector restarts. For a step drop of size ``d > delta`` the expected detection delay
 is about ``lam / (d - delta)`` iterations (the drift of ``g`` after the change).
+
+``memory`` (optional) bounds the running mean's memory: ``m_t`` then moves by at least
+``1 / memory`` of each new sample, so after a learner's slow climb the reference level
+follows the plateau instead of the whole history (``memory = inf``: the classic test).
 """
 
 from __future__ import annotations
@@ -30,14 +34,17 @@ def ph_init() -> PageHinkley:
     return PageHinkley(n=jnp.float32(0.0), mean=jnp.float32(0.0), g=jnp.float32(0.0))
 
 
-def ph_update(state: PageHinkley, x: jax.Array, delta, lam) -> tuple[PageHinkley, jax.Array]:
+def ph_update(
+    state: PageHinkley, x: jax.Array, delta, lam, memory=float("inf")
+) -> tuple[PageHinkley, jax.Array]:
     """One observation ``x``; returns (new state, alarm). Restarts after an alarm.
 
     ``delta``: drops smaller than this per iteration are ignored; ``lam``: the alarm
-    threshold (larger = fewer false alarms, longer delays). Both may be traced.
+    threshold (larger = fewer false alarms, longer delays); ``memory``: the running
+    mean's horizon (inf = the mean of every sample since the restart). All may be traced.
     """
     n = state.n + 1.0
-    mean = state.mean + (x - state.mean) / n
+    mean = state.mean + (x - state.mean) / jnp.minimum(n, memory)
     g = jnp.maximum(0.0, state.g + (mean - x) - delta)
     alarm = g > lam
     fresh = ph_init()
@@ -45,11 +52,11 @@ def ph_update(state: PageHinkley, x: jax.Array, delta, lam) -> tuple[PageHinkley
     return new, alarm
 
 
-def detect(xs: jax.Array, delta, lam) -> jax.Array:
+def detect(xs: jax.Array, delta, lam, memory=float("inf")) -> jax.Array:
     """Alarms [T] (bool) of the Page-Hinkley test over a series ``xs`` [T]."""
 
     def step(s, x):
-        return ph_update(s, x, delta, lam)
+        return ph_update(s, x, delta, lam, memory)
 
     _, alarms = jax.lax.scan(step, ph_init(), xs)
     return alarms
