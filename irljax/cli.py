@@ -3,6 +3,7 @@
     irljax bench  [--suites nav-I,nav-II,nav-III] [--out DIR] [options]   run suites + report
     irljax run    SUITE [--change I] [--out DIR] [options]                one suite (or change)
     irljax report RESULTS_DIR [--out DIR]                                 tables + figures
+    irljax sequence SUITE [--n-changes N] [--stream] [--out DIR] [options]  issue 12
     irljax fig4   [--out PATH]                                            Fig. 4-style picture
     irljax list                                                           envs, methods, suites
 
@@ -13,113 +14,31 @@ anything is compiled.
 from __future__ import annotations
 
 import argparse
-import ast
 import dataclasses
 import pathlib
 import sys
 
+from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-exported)
+    _kv,
+    _literal,
+    _positive,
+    add_execution_options,
+    add_protocol_options,
+)
+
 DEFAULT_NAV = "nav-I,nav-II,nav-III"
 
 
-def _kv(text: str) -> tuple[str, str]:
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    k, v = text.split("=", 1)
-    return k.strip(), v.strip()
-
-
-def _literal(v: str):
-    if v.lower() in ("true", "false"):
-        return v.lower() == "true"
-    try:
-        return ast.literal_eval(v)
-    except (ValueError, SyntaxError):
-        return v
-
-
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from e
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
-
-
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("protocol (defaults: the paper's settings per suite)")
-    g.add_argument("--changes", type=_positive, help="random changes M_{t-1} -> M_t (paper: 20)")
-    g.add_argument("--seeds", type=_positive, help="seeds per change and method (paper: 5)")
-    g.add_argument(
-        "--iterations",
-        type=_positive,
-        help="adaptation iterations (paper: 100 Types I/III, 500 Type II)",
-    )
-    g.add_argument(
-        "--pretrain-iterations",
-        type=_positive,
-        help="iterations of pretraining on M_{t-1} for every profile (default: each "
-        "profile's own length, see `irljax list`)",
-    )
-    g.add_argument(
-        "--profiles",
-        help="comma-separated profiles (default: paper,public-code,corrected,modern)",
-    )
-    g.add_argument(
+    add_protocol_options(p, "random changes M_{t-1} -> M_t (paper: 20)").add_argument(
         "--lr-grid",
         help="learning rates of the step-size control for Pretrained and IW, comma-separated, "
         "or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
     )
-    g.add_argument(
-        "--batch-episodes",
-        type=_positive,
-        help="episodes per iteration m (paper: 20 navigation, 50 MuJoCo)",
-    )
-    g.add_argument(
-        "--methods", help="comma-separated method names (default: every method of the suite)"
-    )
-    g.add_argument("--seed", type=int, help="suite seed (changes and run keys derive from it)")
-    g.add_argument(
-        "--set",
-        action="append",
-        type=_kv,
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a method number for every method and profile, e.g. --set lr=0.02 "
-        "--set adam=0 (keys: MethodParams fields)",
-    )
-    g.add_argument(
-        "--env-set",
-        action="append",
-        type=_kv,
-        default=[],
-        metavar="KEY=VALUE",
-        help="set an environment parameter for every change and profile, e.g. "
-        "--env-set released_reward=1 (hopper) --env-set ctrl_cost=0.1 (keys: EnvParams fields)",
-    )
-    g.add_argument(
-        "--config",
-        action="append",
-        type=_kv,
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a TrainConfig field, e.g. --config hidden=(64,64) --config horizon=50",
-    )
-    e = p.add_argument_group("execution")
-    e.add_argument(
-        "--chunk-size", type=_positive, help="runs per compiled call (default: automatic)"
-    )
-    e.add_argument(
+    add_execution_options(p).add_argument(
         "--no-latency",
         action="store_true",
         help="skip the single-run timing used by Table II / Fig. 6",
-    )
-    e.add_argument("--quiet", action="store_true", help="no progress bar")
-    e.add_argument(
-        "--distributed",
-        action="store_true",
-        help="call jax.distributed.initialize() first (multi-host)",
     )
 
 
@@ -397,6 +316,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", default="results/fig4.png")
     f.add_argument("--seed", type=int, default=0)
     f.set_defaults(func=cmd_fig4)
+
+    from irljax.cli_sequence import add_parser as add_sequence_parser
+
+    add_sequence_parser(sub)
 
     ls = sub.add_parser("list", help="list environments, methods, profiles and suites")
     ls.add_argument("--profile", help="print every value of this profile with its source")
