@@ -15,6 +15,7 @@
 # killed at the deadline (its finished chunks stay on disk; rerun the same command to
 # resume). Sizes are environment variables (the CPU record uses the same script):
 #   N SEEDS SEQS ITERS TYPES PROFILES METHODS EXTRA (more `irljax sequence` options)
+#   STREAM_EXTRA (options of the stream steps only, e.g. "--ph ph_lambda=8")
 #   DEADLINE (seconds from the start, default 520) STREAM DRIFT (1 = run that step)
 set -u
 OUT=${OUT:-results/gpu-sequence}
@@ -26,6 +27,7 @@ TYPES=${TYPES:-nav-I nav-III nav-II}
 PROFILES=${PROFILES:-public-code,corrected}
 METHODS=${METHODS:-random,pretrained,prpg,proposed,pr,iw,rwr1,rwr2,rwr3}
 EXTRA=${EXTRA:-}
+STREAM_EXTRA=${STREAM_EXTRA:-}
 DEADLINE=${DEADLINE:-520}
 STREAM=${STREAM:-1}
 DRIFT=${DRIFT:-1}
@@ -70,11 +72,12 @@ for t in $TYPES; do
   step "sequence $t" "$t" --changes "$SEQS" "${COMMON[@]}" --out "$R/sequence/$t"
 done
 if [ "$STREAM" = 1 ]; then
-  step "stream nav-I" nav-I --stream --changes 1 "${COMMON[@]}" --out "$R/stream/nav-I"
+  step "stream nav-I" nav-I --stream --changes 1 "${COMMON[@]}" --out "$R/stream/nav-I" \
+    $STREAM_EXTRA
 fi
 if [ "$DRIFT" = 1 ]; then
   step "drift nav-III" nav-III --stream --drift --changes 1 "${COMMON[@]}" \
-    --out "$R/stream/nav-III-drift"
+    --out "$R/stream/nav-III-drift" $STREAM_EXTRA
 fi
 echo "done $(date -u +%FT%TZ), $(($(date +%s) - START)) s" | tee -a "$LOG"
 pack

@@ -174,3 +174,32 @@ def test_stream_cli_writes_tables_and_figure_and_resumes_without_recomputing(tmp
     s = json.loads((out / "summary.json").read_text())
     assert s["runs_computed_this_session"] == 0
     np.testing.assert_array_equal(pd.read_csv(out / "runs.csv").avg_return.to_numpy(), before)
+
+
+def test_resuming_with_other_settings_is_refused_and_touches_nothing(tmp_path):
+    from irljax.sequence_run import _Recorded, run_sequence
+    from irljax.store import CheckpointError, check_or_write_manifest, manifest_for
+
+    suite = get_suite(
+        "nav-I",
+        changes=1,
+        seeds=1,
+        iterations=3,
+        pretrain_iterations=2,
+        batch_episodes=2,
+        methods=("pretrained",),
+        profiles=("corrected",),
+        lr_grid=(),
+    )
+    out = tmp_path / "seq"
+    plan = plan_sequence(suite, SequenceSpec(n_changes=4), out)
+    check_or_write_manifest(
+        out, manifest_for(plan.suite, _Recorded(plan.cfg, plan.spec), {}, plan.chunk_size)
+    )
+    (out / "changes.csv").write_text("earlier results\n")
+    before = (out / "manifest.json").read_text()
+    with pytest.raises(CheckpointError, match="n_changes"):
+        run_sequence(suite, SequenceSpec(n_changes=5), out, progress=False)
+    assert (out / "manifest.json").read_text() == before
+    assert (out / "changes.csv").read_text() == "earlier results\n"
+    assert not (out / "pretrain").exists()
