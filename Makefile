@@ -9,7 +9,7 @@ BENCH_ARGS ?=
 # Extra pip requirements, e.g. EXTRA_PIP='jax[cuda12]' for an NVIDIA GPU.
 EXTRA_PIP ?=
 
-.PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 parity clean
+.PHONY: venv test test-slow lint bench bench-quick bench-mjx speed fig4 parity clean mutate
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -47,6 +47,16 @@ speed: $(STAMP)
 
 fig4: $(STAMP)
 	$(BIN)/python -m irljax fig4 --out $(RESULTS)/fig4.png
+
+# Mutation testing (slow: about half an hour on a 2-core CPU). mutmut mutates
+# irljax/estimators.py and runs, for each mutant, the fast tests that cover the mutated
+# function ([tool.mutmut] in pyproject.toml); starts afresh each time, then lists the
+# survivors (`mutmut show NAME` prints one's diff). A recorded run:
+# benchmarks/results/mutation/README.md.
+mutate: $(STAMP)
+	rm -rf mutants
+	$(BIN)/mutmut run
+	$(BIN)/mutmut results
 
 clean:
 	rm -rf $(VENV) .pytest_cache
