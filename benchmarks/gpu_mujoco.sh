@@ -19,6 +19,12 @@
 # seconds returns what finished. RESUME: archives from earlier calls (both kinds), unpacked
 # first; finished suites are skipped, unfinished ones resume from their chunks (same code
 # and options needed: the manifest checks; a mismatch starts the suite afresh).
+# THROUGHPUT=1 (default) first measures training vs raw MJX env-steps/s at the sweep's
+# batch (benchmarks/train_throughput.py) for THROUGHPUT_ENVS, in that order, for at most
+# THROUGHPUT_CAP (150) s; THROUGHPUT_SPLIT envs also time their rollouts alone.
+# WORK (default results/gpu-mujoco-work, git-ignored) holds the suites' folders;
+# IRLJAX_CACHE_DIR (default results/jax-cache) the compilation cache: both survive
+# between calls while the machine stays warm, so RESUME is needed only on a fresh one.
 # SKIP_INSTALL=1: use the installed mujoco/mjx/brax (a CPU dry run); PY: the interpreter.
 set -u
 T0=$(date +%s)
@@ -32,7 +38,10 @@ METHODS=${METHODS:-random,pretrained,prpg,proposed,proposed-ref}
 PROFILES=${PROFILES:-public-code,paper}
 export PYTHONUNBUFFERED=1
 OUT=$(mkdir -p "$OUT" && cd "$OUT" && pwd)
-R=${WORK:-/tmp/irljax-gpu-mujoco}  # outside $OUT: only the archives come back
+# Outside $OUT (only the archives come back) and git-ignored (results/): on a machine that
+# stays warm between calls the finished chunks and the compilation cache stay too.
+R=${WORK:-$PWD/results/gpu-mujoco-work}
+export IRLJAX_CACHE_DIR=${IRLJAX_CACHE_DIR:-$PWD/results/jax-cache}
 M=$R/mujoco
 LOG=$OUT/log.txt
 mkdir -p "$M" "$R/report"
@@ -95,10 +104,11 @@ pack() {
 }
 
 if [ "${THROUGHPUT:-1}" = 1 ]; then
-  cap=$(( $(left) < ${THROUGHPUT_CAP:-120} ? $(left) : ${THROUGHPUT_CAP:-120} ))
+  cap=$(( $(left) < ${THROUGHPUT_CAP:-150} ? $(left) : ${THROUGHPUT_CAP:-150} ))
   timeout "$cap" $PY benchmarks/train_throughput.py --sweep-batch --changes "$CHANGES" \
     --seeds "$SEEDS" --methods "$METHODS" --profiles "$PROFILES" \
-    --envs "${THROUGHPUT_ENVS:-reacher-I,hopper}" \
+    --envs "${THROUGHPUT_ENVS:-hopper,reacher-I,halfcheetah,swimmer}" \
+    --split-envs "${THROUGHPUT_SPLIT:-hopper}" \
     --iterations "${THROUGHPUT_ITERS:-3}" --out "$R/throughput.json" 2>&1 | tee -a "$LOG"
 fi
 

@@ -13,8 +13,9 @@ sweep). Per env:
   (:mod:`mjx_throughput`);
 * ``train``: env-steps/s of the sweep's program (``jit(shard_map(vmap(adapt)))``, one
   rollout per iteration: ``target_eval_iterations = 0``), timed after compiling;
-* ``rollout``: the same rollouts (policy forward pass + env step, the loop's sampling)
-  without the update, so ``update_share = 1 - train_s / ...`` tells where time goes;
+* ``rollout`` (envs in ``--split-envs``): the same rollouts (policy forward pass + env
+  step, the loop's sampling) without the update, so ``update_share = 1 - rollout_s /
+  train_s`` tells where the time goes;
 * ``ratio`` = train / raw (target >= 0.7).
 
 Rows are printed and written as they finish, so a run stopped at a time limit keeps them.
@@ -120,10 +121,11 @@ def measure_env(name: str, a) -> dict:
         total, _ = jax.lax.scan(body, jax.numpy.float32(0.0), jax.random.split(key, cfg.iterations))
         return total
 
-    samp = sharded_vmap(sample_only, mesh)
-    roll_first, roll_s = _time(samp, *args)
+    split = name in a.split_envs.split(",")
+    if split:
+        roll_first, roll_s = _time(sharded_vmap(sample_only, mesh), *args)
     dev = jax.devices()[0]
-    return {
+    row = {
         "env": name,
         "suite": suite.name,
         "learner": cfg.learner,
@@ -137,12 +139,17 @@ def measure_env(name: str, a) -> dict:
         "train_env_steps_per_s": steps / train_s,
         "train_run_s": train_s,
         "train_compile_plus_run_s": train_first,
-        "rollout_env_steps_per_s": steps / roll_s,
-        "rollout_run_s": roll_s,
-        "rollout_compile_plus_run_s": roll_first,
-        "update_share": max(0.0, 1.0 - roll_s / train_s),
         "ratio": (steps / train_s) / raw["env_steps_per_s"],
     }
+    if split:
+        row.update(
+            rollout_env_steps_per_s=steps / roll_s,
+            rollout_run_s=roll_s,
+            rollout_compile_plus_run_s=roll_first,
+            rollout_ratio=(steps / roll_s) / raw["env_steps_per_s"],
+            update_share=max(0.0, 1.0 - roll_s / train_s),
+        )
+    return row
 
 
 def main(argv=None) -> None:
@@ -159,6 +166,9 @@ def main(argv=None) -> None:
     ap.add_argument("--methods", default=None)
     ap.add_argument("--profiles", default=None)
     ap.add_argument("--chunk-size", type=int, default=None)
+    ap.add_argument(
+        "--split-envs", default="", help="envs whose rollouts are also timed alone (comma-sep.)"
+    )
     ap.add_argument("--out", default="benchmarks/train_throughput.json")
     a = ap.parse_args(argv)
     dev = jax.devices()[0]
