@@ -61,7 +61,7 @@ step() {  # step NAME ARGS...: run `irljax sequence ARGS` if the deadline leaves
     return
   fi
   local t0=$(date +%s)
-  timeout -s INT "$left" python3 -m irljax sequence "$@" --quiet $EXTRA 2>&1 | tee -a "$LOG"
+  timeout -s INT -k 10 "$left" python3 -m irljax sequence "$@" --quiet $EXTRA 2>&1 | tee -a "$LOG"
   echo "step $name: $(($(date +%s) - t0)) s (elapsed $(($(date +%s) - START)) s)" | tee -a "$LOG"
   pack
 }

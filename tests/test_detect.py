@@ -38,3 +38,21 @@ def test_restart_after_an_alarm_and_jit():
     assert not bool(alarm)
     s, alarm = jax.jit(ph_update)(s, jnp.float32(-10.0), 0.0, 1.0)
     assert bool(alarm) and float(s.n) == 0.0 and float(s.g) == 0.0
+
+
+def test_bounded_memory_follows_a_learner_plateau_the_classic_test_misses_the_drop():
+    """A learner's climb from -60 to -10, a plateau, then a drop of 8: the classic running
+    mean still sits near the climb's average (about -30), so the drop stays above it and
+    raises no alarm; a memory of 20 iterations tracks the plateau and detects it."""
+    climb = jnp.linspace(-60.0, -10.0, 100)
+    x = jnp.concatenate([climb, jnp.full(50, -10.0), jnp.full(50, -18.0)])
+    delta, lam = 1.0, 20.0
+    assert not np.asarray(detect(x, delta, lam)).any()
+    alarms = np.asarray(detect(x, delta, lam, 20.0))
+    assert not alarms[:150].any()
+    first = int(np.argmax(alarms[150:])) + 1
+    assert alarms[150:].any() and first <= expected_delay(8.0, delta, lam) + 1, first
+    # memory = inf is the classic test, bit for bit
+    np.testing.assert_array_equal(
+        np.asarray(detect(x, delta, lam, float("inf"))), np.asarray(detect(x, delta, lam))
+    )

@@ -64,7 +64,8 @@ def _header(summary: dict) -> str:
     )
     return (
         f"{what}; {summary['runs']} runs on {summary['devices']} x {dev}, "
-        f"wall {summary.get('wall_seconds_all_sessions') or summary['wall_seconds']:.0f} s"
+        f"wall {summary.get('wall_seconds_all_sessions') or summary['wall_seconds']:.0f} s, "
+        f"{summary.get('diverged_runs', 0)} run(s) with a non-finite value"
     )
 
 
