@@ -1,6 +1,11 @@
 """Learning-curve figures (matplotlib, PNG), Figs. 5-10 of the paper: one row of panels
 per profile, one panel per suite, one line per method (mean over changes of the seed-mean
-curves) with a shaded 95% bootstrap CI where a panel has at least two changes."""
+curves) with a shaded 95% bootstrap CI where a panel has at least two changes.
+
+The MuJoCo figures (9, 10) also mark, right of each panel's last iteration, every
+method's score as the tables print it (mean return over all iterations): ours filled,
+the paper's (Tables IV, V) hollow, so a curve can be read against the paper's number
+(:func:`score_marks`)."""
 
 from __future__ import annotations
 
@@ -21,7 +26,11 @@ from irljax.report.paper import (
     VARIANT_METHODS,
     colour,
     label,
+    paper_score,
 )
+
+# Figs. 9-10: the paper's four methods and the authors' IW under the paper's learner.
+MUJOCO_METHODS = (*MAIN_METHODS, "proposed-ref")
 
 # name, group, methods, x axis, title
 FIGURES = [
@@ -34,13 +43,37 @@ FIGURES = [
     ("fig8", "navigation", ABLATION_METHODS, "iteration", "Fig. 8: ablation, 2-D navigation"),
     ("fig_variants", "navigation", VARIANT_METHODS, "iteration",
      "Paper as written (solid) vs reference code (dashed), 2-D navigation"),
-    ("fig9", "reacher", MAIN_METHODS, "iteration",
+    ("fig9", "reacher", MUJOCO_METHODS, "iteration",
      "Fig. 9: average return per iteration, Reacher"),
-    ("fig10", "locomotion", MAIN_METHODS, "iteration",
+    ("fig10", "locomotion", MUJOCO_METHODS, "iteration",
      "Fig. 10: average return per iteration, Swimmer / Hopper / HalfCheetah"),
 ]  # fmt: skip
 
 TIME_LABEL = "time (s) = iterations x measured single-run latency"
+# Figures whose panels carry the score marks (ours vs the paper's).
+SCORE_MARK_FIGURES = ("fig9", "fig10")
+MARK_NOTE = "dots: mean over all iterations (the tables' score), ours filled, paper hollow"
+
+
+def score_marks(
+    curves: dict[tuple[str, str, str], np.ndarray],
+    profile: str,
+    suite: str,
+    methods: Sequence[str],
+) -> list[tuple[str, float, float | None]]:
+    """[(method, our score, the paper's score or None)] for one panel: our score is the
+    mean over changes of each change's mean over all iterations (the tables' number,
+    from the seed-mean curves), the paper's its Table IV / V entry. Methods without
+    curves are left out; ``-ref`` variants have no paper number."""
+    out = []
+    for m in methods:
+        c = curves.get((profile, suite, m))
+        if c is None or len(c) == 0:
+            continue
+        ours = float(np.nanmean(np.nanmean(c, axis=1)))
+        paper = None if m.endswith("-ref") else paper_score(suite, m)
+        out.append((m, ours, None if paper is None else float(paper[0])))
+    return out
 
 
 def _profiles(curves) -> list[str]:
@@ -66,12 +99,14 @@ def plot_figure(
     x: str = "iteration",
     seconds_per_iteration: dict[str, float] | None = None,
     labels: dict[str, str] | None = None,
+    marks: bool = False,
 ) -> bool:
     """One row per profile and one panel per suite present; per method the mean over
     changes per iteration, shaded with its 95% bootstrap CI when the panel has >= 2
     changes. ``curves``: {(profile, suite, method): [changes, J]}. ``x="seconds"``
-    plots against iterations x the measured single-run latency of the suite. Writes a
-    PNG atomically; returns False (writing nothing) when there is no data."""
+    plots against iterations x the measured single-run latency of the suite. ``marks``:
+    draw :func:`score_marks` right of each panel. Writes a PNG atomically; returns
+    False (writing nothing) when there is no data."""
     from matplotlib.figure import Figure
 
     spi = seconds_per_iteration or {}
@@ -85,7 +120,9 @@ def plot_figure(
         return False
     cols = max(len(pn) for _, pn in rows)
     fig = Figure(
-        figsize=(max(4.6 * cols, 6.0), 0.6 + 3.4 * len(rows)), dpi=120, layout="constrained"
+        figsize=(max(4.6 * cols, 8.0 if marks else 6.0), 0.6 + 3.4 * len(rows)),
+        dpi=120,
+        layout="constrained",
     )
     axes = fig.subplots(len(rows), cols, squeeze=False)
     handles, n_changes = {}, []
@@ -108,6 +145,8 @@ def plot_figure(
                 if len(c) >= 2:
                     ax.fill_between(t, lo, hi, color=colour(m), alpha=0.2, lw=0)
                 handles.setdefault(label(m, labels), line)
+            if marks:
+                _draw_marks(ax, score_marks(curves, p, s, methods), handles)
             band = "" if n >= 2 else ", no CI band"
             ax.set_title(f"{p}: {suites[s]} ({s}, {n} change{'s' * (n != 1)}{band})", fontsize=9)
             ax.set_xlabel("iteration" if x == "iteration" else TIME_LABEL, fontsize=8)
@@ -117,11 +156,13 @@ def plot_figure(
         list(handles.values()),
         list(handles.keys()),
         loc="outside lower center",
-        ncols=min(len(handles), 6),
+        ncols=min(len(handles), 4 if marks and cols < 3 else 6),
         fontsize=9,
     )
     if title:
         sub = band_note(n_changes)
+        if marks:
+            sub += f"\n{MARK_NOTE}"
         if x == "seconds":
             ms = ", ".join(f"{s} {spi[s] * 1e3:.3g} ms" for s in present)
             sub += f"\ntime = iterations x measured single-run latency ({ms} per iteration)"
@@ -131,6 +172,31 @@ def plot_figure(
     fig.savefig(tmp, format="png")
     os.replace(tmp, path)
     return True
+
+
+def _draw_marks(ax, rows, handles) -> None:
+    """Our score (filled) and the paper's (hollow) per method, just right of the curves."""
+    from matplotlib.lines import Line2D
+
+    if not rows:
+        return
+    lo, hi = ax.get_xlim()
+    span = hi - lo
+    x_ours, x_paper = hi + 0.03 * span, hi + 0.07 * span
+    for m, ours, paper in rows:
+        ax.plot([x_ours], [ours], "o", color=colour(m), ms=6, clip_on=False)
+        if paper is not None:
+            ax.plot([x_paper], [paper], "o", mfc="none", mec=colour(m), mew=1.6, ms=7,
+                    clip_on=False)  # fmt: skip
+    ax.set_xlim(lo, hi + 0.1 * span)
+    ax.axvline(hi, color="0.7", lw=0.6)
+    handles.setdefault(
+        "ours: all-iteration mean", Line2D([], [], ls="", marker="o", color="0.3", ms=6)
+    )
+    handles.setdefault(
+        "paper: Table IV / V",
+        Line2D([], [], ls="", marker="o", mfc="none", mec="0.3", mew=1.6, ms=7),
+    )
 
 
 def write_figures(
@@ -149,8 +215,11 @@ def write_figures(
     for name, group, methods, x, title in FIGURES:
         p = out_dir / f"{name}.png"
         labels = ABLATION_LABELS if methods == ABLATION_METHODS else None
-        if has_any(nonempty, GROUPS[group], methods) and plot_figure(
-            curves, GROUPS[group], methods, p, title, x, spi, labels
+        marks = name in SCORE_MARK_FIGURES
+        # the MuJoCo figures draw proposed-ref where run; the paper's four define them
+        defining = MAIN_METHODS if marks else methods
+        if has_any(nonempty, GROUPS[group], defining) and plot_figure(
+            curves, GROUPS[group], methods, p, title, x, spi, labels, marks
         ):
             paths[name] = p
     return paths

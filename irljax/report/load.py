@@ -35,8 +35,9 @@ class ResultsError(ValueError):
 
 def run_files(d: pathlib.Path) -> list[pathlib.Path]:
     """The run table(s) of one suite folder: ``runs.parquet``, else ``runs.csv``, else
-    the per-change partial files ``runs_changes_*.{parquet,csv}``; [] when none."""
-    for name in ("runs.parquet", "runs.csv"):
+    ``runs.csv.gz`` (the packed copy benchmarks/gpu_mujoco.sh brings back), else the
+    per-change partial files ``runs_changes_*.{parquet,csv}``; [] when none."""
+    for name in ("runs.parquet", "runs.csv", "runs.csv.gz"):
         if (d / name).is_file():
             return [d / name]
     parts = sorted(p for p in d.glob("runs_changes_*.parquet") if p.is_file())
@@ -63,7 +64,7 @@ def _check_root(root: pathlib.Path) -> None:
 
 def read_table(path: pathlib.Path) -> pd.DataFrame:
     """One run table, with errors that name ``path`` (truncated, corrupt, wrong columns)."""
-    if path.suffix != ".parquet" and not _ends_with_newline(path):
+    if path.suffix == ".csv" and not _ends_with_newline(path):
         raise ResultsError(
             f"{path} is truncated: its last line has no newline (an interrupted write?); "
             "re-run the sweep to rewrite it"

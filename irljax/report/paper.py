@@ -91,14 +91,30 @@ PAPER: dict = {
         "reacher-I": 500,
         "reacher-II": 500,
         "reacher-III": 500,
+        "reacher-II-wide": 500,
+        "reacher-III-wide": 500,
     },
 }
 
 GROUPS: dict[str, dict[str, str]] = {
     "navigation": {"nav-I": "Type I", "nav-II": "Type II", "nav-III": "Type III"},
-    "reacher": {"reacher-I": "Type I", "reacher-II": "Type II", "reacher-III": "Type III"},
-    "locomotion": {"swimmer": "Swimmer", "hopper": "Hopper", "halfcheetah": "HalfCheetah"},
+    "reacher": {
+        "reacher-I": "Type I",
+        "reacher-II": "Type II",
+        "reacher-III": "Type III",
+        "reacher-II-wide": "Type II (wide)",
+        "reacher-III-wide": "Type III (wide)",
+    },
+    "locomotion": {
+        "swimmer": "Swimmer",
+        "hopper": "Hopper",
+        "hopper-released": "Hopper (released reward)",
+        "halfcheetah": "HalfCheetah",
+    },
 }
+
+# Suites beyond the paper's: a table shows their columns only where they have data.
+OPTIONAL_SUITES = ("reacher-II-wide", "reacher-III-wide", "hopper-released")
 
 METHOD_LABELS = {
     "random": "Random",

@@ -23,6 +23,7 @@ from irljax.report.paper import (
     LR_TAG,
     MAIN_METHODS,
     METHOD_LABELS,
+    OPTIONAL_SUITES,
     PAPER,
     PROFILE_LABELS,
     PROFILES,
@@ -49,19 +50,34 @@ TABLES = [
      '"reference code" = the behaviour of the authors\' public code (SPEC section 6). '
      "The paper reports no numbers for it; its Proposed column is Table I's."),
     ("table4", "Table IV: average return over all iterations, Reacher", "reacher",
-     MAIN_METHODS, None, ""),
+     MAIN_METHODS, None, "Proposed (reference code): the authors' IW, no relaxation, "
+     "under the profile's learner (shown where run)."),
     ("table5", "Table V: average return over all iterations, Swimmer / Hopper / "
      "HalfCheetah", "locomotion", MAIN_METHODS, None,
-     "The paper prints no PRPG result for Swimmer and Hopper."),
+     "The paper prints no PRPG result for Swimmer and Hopper. Proposed (reference "
+     "code): the authors' IW, no relaxation, under the profile's learner (shown where "
+     "run). Hopper (released reward): the authors' released max(0, 2.15 - ...) with "
+     "fall termination; returns are positive, so the paper's negative Hopper numbers "
+     "are not comparable with it."),
     ("ablation_reacher", "Ablation (not in the paper): average return over all "
      "iterations, Reacher", "reacher", ABLATION_METHODS, ABLATION_LABELS,
      "The paper has no MuJoCo ablation; its None and PR+IW columns are Table IV's "
-     "Pretrained and Proposed."),
+     "Pretrained and Proposed." + " " + "{aliases}"),
     ("ablation_locomotion", "Ablation (not in the paper): average return over all "
      "iterations, Swimmer / Hopper / HalfCheetah", "locomotion", ABLATION_METHODS,
      ABLATION_LABELS, "The paper has no MuJoCo ablation; its None and PR+IW columns are "
-     "Table V's Pretrained and Proposed."),
+     "Table V's Pretrained and Proposed." + " " + "{aliases}"),
 ]  # fmt: skip
+# Rows a table shows only where some profile ran them (MuJoCo: the authors' mechanism
+# under another learner).
+OPTIONAL_ROWS = {"table4": ("proposed-ref",), "table5": ("proposed-ref",)}
+# MuJoCo suites run a method whose numbers equal an earlier one's once
+# (irljax.suites.Suite.aliases): under public-code the authors never relax there.
+ALIAS_NOTE = (
+    "Under `public-code` the authors never relax on MuJoCo, so PR has Pretrained's "
+    "numbers and IW Proposed's: each pair runs once and the PR / IW cells of that "
+    "profile are empty."
+)
 
 
 def format_cell(mean: float, se: float, n_diverged: int = 0, digits: int = 2) -> str:
@@ -257,14 +273,21 @@ def score_sections(df: pd.DataFrame, cells: pd.DataFrame) -> dict[str, str]:
     """{key: markdown} for every score table (paper's Tables I, III, IV, V, the ablations,
     the variants) whose methods exist, one block per profile."""
     config = stats.configuration(df)
+    present = set(df["suite"])
     out = {}
     for key, title, group, methods, labels, note in TABLES:
-        suites = GROUPS[group]
+        suites = {
+            s: c for s, c in GROUPS[group].items() if s not in OPTIONAL_SUITES or s in present
+        }
+        note = note.replace("{aliases}", ALIAS_NOTE)
         blocks = []
         for p in profiles_in(cells):
             pc = cells.xs(p, level="profile")
             if has_any(set(pc.index), suites, methods):
-                blocks.append((p, score_table(pc, suites, methods, labels)))
+                extra = tuple(
+                    m for m in OPTIONAL_ROWS.get(key, ()) if any((s, m) in pc.index for s in suites)
+                )
+                blocks.append((p, score_table(pc, suites, (*methods, *extra), labels)))
         if blocks:
             out[key] = _section(title, score_note(note), blocks, reduced_note(config, suites))
     return out

@@ -1,0 +1,121 @@
+"""The MuJoCo report (Tables IV-V, Figs. 9-10 with the paper's scores marked) on a tiny
+fake results folder (no training)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from irljax import report
+from irljax.report import figures
+
+PROFILE_METHODS = {
+    "paper": ("random", "pretrained", "prpg", "proposed", "proposed-ref"),
+    "public-code": ("random", "pretrained", "prpg", "proposed"),
+}
+LEVEL = {"random": -20.0, "pretrained": -12.0, "prpg": -19.0, "proposed": -8.0}
+
+
+def fake_suite(root, suite, iterations=6, changes=2, gz=False):
+    """Runs whose return rises linearly by 1 per iteration from a method's level plus
+    the change index: the all-iteration score of (method, change) is level + change +
+    (iterations - 1) / 2."""
+    rows = []
+    for profile, methods in PROFILE_METHODS.items():
+        for m in methods:
+            level = LEVEL.get(m, -10.0)
+            for c in range(changes):
+                for it in range(iterations):
+                    rows.append(
+                        dict(
+                            suite=suite,
+                            env=suite,
+                            profile=profile,
+                            method=m,
+                            change=c,
+                            seed=0,
+                            iteration=it,
+                            avg_return=level + c + it,
+                            behaviour_return=level + c + it,
+                            behaviour=0,
+                            finite=True,
+                            diverged_run=False,
+                        )
+                    )
+    d = root / suite
+    d.mkdir(parents=True)
+    df = pd.DataFrame(rows)
+    df.to_csv(d / ("runs.csv.gz" if gz else "runs.csv"), index=False)
+    (d / "summary.json").write_text(
+        json.dumps({"suite": suite, "runs": len(df) // iterations, "device_kind": "Fake"})
+    )
+    return df
+
+
+def test_score_marks_are_the_tables_numbers_beside_the_papers():
+    curves = {
+        ("paper", "reacher-I", "proposed"): np.array([[1.0, 3.0], [5.0, 7.0]]),
+        ("paper", "reacher-I", "proposed-ref"): np.array([[0.0, 0.0]]),
+        ("paper", "reacher-I", "random"): np.zeros((0, 2)),  # every seed diverged
+    }
+    marks = figures.score_marks(curves, "paper", "reacher-I", figures.MUJOCO_METHODS)
+    assert marks == [("proposed", 4.0, -6.14), ("proposed-ref", 0.0, None)]
+    # Table V prints no PRPG for Hopper
+    curves = {("public-code", "hopper", "prpg"): np.ones((3, 4))}
+    assert figures.score_marks(curves, "public-code", "hopper", ("prpg",)) == [("prpg", 1.0, None)]
+
+
+def test_mujoco_report_tables_and_figures(tmp_path):
+    res = tmp_path / "res"
+    for suite in ("reacher-I", "reacher-III"):
+        fake_suite(res, suite)
+    fake_suite(res, "hopper", gz=True)  # the packed copy gpu_mujoco.sh brings back
+    out = tmp_path / "out"
+    paths = report.write_report(res, out)
+    for name in ("fig9", "fig10"):
+        assert paths[name].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert paths[name].stat().st_size > 1000
+    for absent in ("fig5", "fig8"):
+        assert absent not in paths
+    text = paths["tables"].read_text()
+    t4 = text.split("## Table IV:")[1].split("\n## ")[0]
+    t5 = text.split("## Table V:")[1].split("\n## ")[0]
+    # the reference-code row only under the profile that ran it
+    paper_block = t4.split("### Profile `paper`")[1].split("### Profile")[0]
+    public_block = t4.split("### Profile `public-code`")[1].split("\n\nOurs:")[0]
+    assert "| Proposed (reference code) |" in paper_block
+    assert "| Proposed (reference code) |" not in public_block
+    # our score next to the paper's: proposed on reacher-I = -8 + mean(0, 1) + 2.5
+    assert "-5.00 +- 0.50" in paper_block and "-6.14 +- 0.44" in paper_block
+    # columns beyond the paper's suites only where they have data
+    assert "(wide) (ours)" not in t4 and "(released reward) (ours)" not in t5
+    assert "Hopper (ours)" in t5
+
+
+def test_optional_suites_get_columns_when_present(tmp_path):
+    res = tmp_path / "res"
+    fake_suite(res, "hopper")
+    fake_suite(res, "hopper-released")
+    text = report.write_report(res, tmp_path / "out")["tables"].read_text()
+    t5 = text.split("## Table V:")[1].split("\n## ")[0]
+    assert "Hopper (released reward) (ours)" in t5
+    assert "Suites not in any paper table" not in text
+
+
+def test_mujoco_figures_need_the_papers_methods(tmp_path):
+    """A folder with only proposed-ref on Reacher draws no Fig. 9 (the paper's four
+    define it), and plotting with marks writes nothing when there are no curves."""
+    curves = {("paper", "reacher-I", "proposed-ref"): np.zeros((2, 3))}
+    got = figures.write_figures(curves, {}, tmp_path)
+    assert "fig9" not in got
+    assert not figures.plot_figure(
+        {}, {"reacher-I": "Type I"}, figures.MUJOCO_METHODS, tmp_path / "x.png", marks=True
+    )
+
+
+@pytest.mark.parametrize("suffix", ["runs.csv.gz"])
+def test_packed_run_table_is_read(tmp_path, suffix):
+    df = fake_suite(tmp_path, "swimmer", gz=True)
+    got = report.load_results(tmp_path)
+    assert len(got) == len(df) and set(got["suite"]) == {"swimmer"}
