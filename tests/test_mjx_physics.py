@@ -185,7 +185,10 @@ def test_random_rollouts_stay_finite_on_the_floor(made, name):
     low, vx, finite = _random_rollouts(env, episodes=16, horizon=100)
     assert finite
     # Soft contacts let a geom sink a little under an impact, never through the floor.
-    assert low.min() > -0.05, f"a geom sank {-low.min():.3f} m below the floor"
+    # Measured (16 x 100 random steps, Hopper): deepest 0.052 m at our 1/4 iterations,
+    # 0.048 m with 4/8 and with a converged 100/50 (brax's asset's contact softness);
+    # 1% of steps deeper than 0.029 / 0.030 m.
+    assert low.min() > -0.08, f"a geom sank {-low.min():.3f} m below the floor"
     assert low.min() < 0.02, "the robot never touched the floor: the check has no power"
     if name == "halfcheetah":
         # One solver iteration lets the cheetah pop (up to 18 m/s over 256 episodes,
