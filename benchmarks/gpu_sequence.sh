@@ -42,7 +42,6 @@ echo "start $(date -u +%FT%TZ) N=$N SEEDS=$SEEDS SEQS=$SEQS ITERS=$ITERS TYPES='
   "PROFILES=$PROFILES METHODS=$METHODS EXTRA='$EXTRA'" | tee -a "$LOG"
 
 pack() {
-  python3 -m irljax.report.sequence "$R" >>"$LOG" 2>&1
   local ex=(--exclude=chunks --exclude=pretrain --exclude=.lock --exclude='*.parquet' \
     --exclude='*.tmp')
   tar -czf "$OUT/sequence.tar.gz" -C "$R" "${ex[@]}" .
@@ -61,7 +60,7 @@ step() {  # step NAME ARGS...: run `irljax sequence ARGS` if the deadline leaves
     return
   fi
   local t0=$(date +%s)
-  timeout -s INT -k 10 "$left" python3 -m irljax sequence "$@" --quiet $EXTRA 2>&1 | tee -a "$LOG"
+  timeout -s INT -k 10 "$left" python3 -m irljax sequence "$@" --report-root "$R" --quiet $EXTRA 2>&1 | tee -a "$LOG"
   echo "step $name: $(($(date +%s) - t0)) s (elapsed $(($(date +%s) - START)) s)" | tee -a "$LOG"
   pack
 }

@@ -82,6 +82,7 @@ def sequence_table(folder: pathlib.Path) -> str:
             end_return=("end_return", "mean"),
             forgetting=("forgetting", "mean"),
             forward_transfer=("forward_transfer", "mean"),
+            finite=("finite", "all"),
         )
         .reset_index()
     )
@@ -102,15 +103,21 @@ def sequence_table(folder: pathlib.Path) -> str:
         "Reference: `random`, a fresh policy trained on the same change with the same "
         "random numbers (Continual World's single-task reference).",
         "",
+        "A run with a non-finite value (diverged) is left out of its row's means and "
+        "counted in the last column.",
+        "",
         "| profile | method | average return | jumpstart | iterations to threshold | "
-        "reached | end return | forgetting | forward transfer |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "reached | end return | forgetting | forward transfer | non-finite runs |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (p, m), g in per_run.groupby(["profile", "method"], sort=False):
+        bad = int((~g.finite.astype(bool)).sum())
+        g = g[g.finite.astype(bool)]
+        reached = f"{100 * g.reached.mean():.0f}%" if len(g) else "-"
         lines.append(
             f"| {p} | {m} | {_mse(g.avg_return)} | {_mse(g.jumpstart)} | {_mse(g.iters)} | "
-            f"{100 * g.reached.mean():.0f}% | {_mse(g.end_return)} | {_mse(g.forgetting)} | "
-            f"{_mse(g.forward_transfer)} |"
+            f"{reached} | {_mse(g.end_return)} | {_mse(g.forgetting)} | "
+            f"{_mse(g.forward_transfer)} | {bad} of {bad + len(g)} |"
         )
     return "\n".join(lines)
 
@@ -131,15 +138,17 @@ def stream_table(folder: pathlib.Path) -> str:
         "each alarm starts a new adaptation, in `announced` the learner is told at the true "
         "change points). Detected: fraction of changes with an alarm before the next "
         "change; delay: iterations from the change to that alarm; false: other alarms "
-        "per run.",
+        "per run. A diverged run's return is non-finite and left out of the means (its "
+        "alarms up to then still count); the last column counts such runs over all modes.",
         "",
         "| profile | method | "
         + " | ".join(f"return ({t})" for t in triggers)
         + " | detected (blind) | delay (blind) | false (blind) | detected (detect) | "
-        "delay (detect) | false (detect) |",
-        "|---|---|" + "---|" * (len(triggers) + 6),
+        "delay (detect) | false (detect) | non-finite runs |",
+        "|---|---|" + "---|" * (len(triggers) + 7),
     ]
     for (p, m), g in runs.groupby(["profile", "method"], sort=False):
+        bad = int((~g.finite.astype(bool)).sum())
         cells = [_mse(g[g.trigger == t].avg_return_after_first_change) for t in triggers]
         for t in ("blind", "detect"):
             h = g[g.trigger == t]
@@ -148,6 +157,7 @@ def stream_table(folder: pathlib.Path) -> str:
                 continue
             frac = h.detected.sum() / max(h.changes.sum(), 1)
             cells += [f"{100 * frac:.0f}%", _mse(h.mean_delay), _mse(h.false_alarms)]
+        cells.append(f"{bad} of {len(g)}")
         lines.append(f"| {p} | {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
