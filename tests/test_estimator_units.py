@@ -1,5 +1,9 @@
 """Fast, hand-computed checks of every estimator piece (irljax.estimators), one behaviour
-at a time; the tests ``make mutate`` runs its mutants against (no rollout, no training)."""
+at a time; the tests ``make mutate`` runs its mutants against (no rollout, no training).
+
+Module-level constants are numpy, not jax, arrays: importing this module must not start
+a JAX backend (mutmut's fork server imports the tests, then forks a worker per mutant).
+"""
 
 import jax
 import jax.numpy as jnp
@@ -127,10 +131,10 @@ def test_reuse_frequency_matches_p_old_times_psi():
 
 
 # -- the behaviour's densities and the prefix ratio ------------------------------
-LP_T = jnp.log(jnp.array([[0.5, 0.25, 0.5], [0.8, 0.4, 0.2]]))
-LP_NET = jnp.log(jnp.array([[0.25, 0.5, 0.5], [0.4, 0.4, 0.8]]))
-LOG_U = jnp.log(jnp.full((2, 3), 0.125))
-MASK = jnp.array([[1.0, 1.0, 1.0], [1.0, 1.0, 0.0]])
+LP_T = np.log(np.array([[0.5, 0.25, 0.5], [0.8, 0.4, 0.2]], np.float32))
+LP_NET = np.log(np.array([[0.25, 0.5, 0.5], [0.4, 0.4, 0.8]], np.float32))
+LOG_U = np.log(np.full((2, 3), 0.125, np.float32))
+MASK = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 0.0]], np.float32)
 
 
 def test_behaviour_log_ratio_per_episode_behaviour_and_mask():
@@ -217,8 +221,8 @@ def test_reference_weights_hand_computed_both_directions():
 
 
 # -- the learning signal -------------------------------------------------------------
-REWARDS = jnp.array([[1.0, 1.0, 0.0], [3.0, 0.0, 0.0]])
-ENDED = jnp.array([[1.0, 1.0, 0.0], [1.0, 0.0, 0.0]])  # nobody runs at t = 2
+REWARDS = np.array([[1.0, 1.0, 0.0], [3.0, 0.0, 0.0]], np.float32)
+ENDED = np.array([[1.0, 1.0, 0.0], [1.0, 0.0, 0.0]], np.float32)  # nobody runs at t = 2
 
 
 def _signal(name, ratio=None, **kw):
