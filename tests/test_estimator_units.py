@@ -61,7 +61,7 @@ def _choose(method, episodes_seen, scores=(0.0, 0.0), psi=1.0, m=8, key=0):
 
 
 def _check(beh, code, net, uniform):
-    assert int(beh.code) == code
+    assert beh.code.dtype == jnp.int32 and int(beh.code) == code
     assert float(beh.net["w"]) == net
     assert beh.uniform_episodes.dtype == jnp.bool_
     assert np.array_equal(np.asarray(beh.uniform_episodes), np.full(8, uniform))
@@ -164,6 +164,16 @@ def test_importance_ratio_off_policy_is_the_clipped_prefix_ratio():
     np.testing.assert_allclose(ratio, [[4.0, 8.0, 10.0], [2.0, 2.0, 2.0]], rtol=1e-5)
 
 
+def test_importance_ratio_of_the_mixture_uses_the_mixture_prefix():
+    eps = 0.25
+    method = M.make_method("pr", relax_kind=M.RELAX_MIXTURE, relax_mix=eps, ratio_clip=10.0)
+    beh = E.Behaviour(code=jnp.int32(MIXTURE), net=None, uniform_episodes=jnp.array([True, False]))
+    ratio = E.importance_ratio(LP_T, LP_T, LOG_U, MASK, beh, method)
+    pi = np.cumprod(np.where(MASK > 0, np.exp(LP_T), 1.0), axis=1)
+    u = np.cumprod(np.where(MASK > 0, 0.125, 1.0), axis=1)
+    np.testing.assert_allclose(ratio, pi / (eps * u + (1 - eps) * pi), rtol=1e-5)
+
+
 # -- the reference (public code) ratio ----------------------------------------------
 def test_reference_ratio_hand_computed():
     """c_t = c_{t-1} (p_t + 0.1) / (q_t + 0.1), then standardised over the batch and
@@ -175,6 +185,18 @@ def test_reference_ratio_hand_computed():
     # step 0: c = [1.2, 0.8, 2.0] -> z = [-0.26726, -1.06904, 1.33631] -> + 1.06904
     # step 1: c = [0.80178 * 0.6, 0, 2.40535 * 0.4] -> z = [0, -1.22474, 1.22474] -> + 1.22474
     want = [[0.80178, 1.22474], [0.0, 0.0], [2.40535, 2.44949]]
+    np.testing.assert_allclose(r, want, rtol=1e-4, atol=1e-6)
+
+
+def test_reference_ratio_divides_by_the_behaviour_density():
+    """As above with a behaviour density that differs across episodes (a constant one
+    would cancel in the standardisation)."""
+    p = np.array([[0.5, 0.2], [0.3, 0.6], [0.9, 0.1]])
+    q = np.array([[0.4, 0.4], [0.2, 0.5], [0.6, 0.25]])
+    method = M.make_method("pr-ref", ratio_smooth=0.1)
+    r = E.per_decision_ratio(jnp.log(p), jnp.log(q), jnp.ones((3, 2)), method)
+    # step 0: c = [1.2, 1.33333, 1.42857] -> z + 1.28684; step 1: c *= [0.6, 1.16667, 0.57143]
+    want = [[0.0, 0.0], [1.42230, 2.28038], [2.43823, 1.91472]]
     np.testing.assert_allclose(r, want, rtol=1e-4, atol=1e-6)
 
 
@@ -202,6 +224,16 @@ def test_effective_sample_size_hand_computed():
     assert float(E.effective_sample_size(ones, jnp.zeros((2, 2)))) == 0.0
 
 
+def test_effective_sample_size_after_an_episode_ends_and_at_small_scale():
+    # episode 1 ends after step 0: its ratio there does not count; step 1 has one episode
+    ratio = jnp.array([[1.0, 1.0], [1.0, 5.0]])
+    mask = jnp.array([[1.0, 1.0], [1.0, 0.0]])
+    assert float(E.effective_sample_size(ratio, mask)) == pytest.approx(1.5)  # (2 + 1) / 2
+    # the ESS does not depend on the ratios' scale
+    small = jnp.full((2, 2), 0.1)
+    assert float(E.effective_sample_size(small, jnp.ones((2, 2)))) == pytest.approx(2.0)
+
+
 def test_importance_weights_clip_and_small_means():
     r = jnp.array([0.0, -10.0])
     # raw [10, 0] / 5 = [2, 0] -> clipped to [0.05, 1.5]
@@ -211,6 +243,11 @@ def test_importance_weights_clip_and_small_means():
     np.testing.assert_allclose(E.importance_weights(tiny, 0.0, 0.0, 20.0), [2.0, 0.0], rtol=1e-4)
     equal = E.importance_weights(jnp.array([-3.0, -3.0]), 0.0, 0.05, 20.0)
     np.testing.assert_allclose(equal, [0.05, 0.05])
+
+
+def test_rwr1_with_equal_returns_is_positive_and_finite():
+    lam = np.asarray(E.rwr_transform(jnp.full(3, -2.0), jnp.int32(M.WEIGHT_RWR1), 0.5))
+    assert np.all(np.isfinite(lam)) and np.all(lam > 0) and np.ptp(lam) == 0
 
 
 def test_reference_weights_hand_computed_both_directions():
@@ -268,6 +305,23 @@ def test_iw_multiplies_the_advantage():
     np.testing.assert_allclose(coef, [[0.1, 0.05, 0.0], [6.0, 0.0, 0.0]], rtol=1e-6)
 
 
+def test_iw_weights_are_clipped_at_w_hi_in_the_signal():
+    coef, w = _signal("iw", baseline=0.0, w_hi=1.5)
+    np.testing.assert_allclose(w, [0.05, 1.5], rtol=1e-6)
+    np.testing.assert_allclose(coef, [[0.1, 0.05, 0.0], [4.5, 0.0, 0.0]], rtol=1e-6)
+
+
+def test_reference_iw_time_means_are_per_episode():
+    """Three episodes (two values z-score to [-1, 1] whatever they are): G = [[2, 1],
+    [3, -], [2, 2]], time means over each episode's own steps [1.5, 3, 2]."""
+    rewards = jnp.array([[1.0, 1.0], [3.0, 0.0], [0.0, 2.0]])
+    mask = jnp.array([[1.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
+    method = M.make_method("iw-ref", gamma=1.0)
+    _, w = E.learning_signal(rewards, mask, jnp.ones_like(mask), 0.0, 1.0, method)
+    # max - m = [1.5, 0, 1]: z-scored and shifted to min 0
+    np.testing.assert_allclose(w, [2.40535, 0.0, 1.60357], rtol=1e-4, atol=1e-6)
+
+
 @pytest.mark.parametrize("name", ["rwr1", "rwr2", "rwr3"])
 def test_rwr_signal_is_the_return_transform_on_every_valid_step(name):
     coef, w = _signal(name, ratio=jnp.full_like(REWARDS, 7.0))  # no ratio in RWR
@@ -289,3 +343,6 @@ def test_loss_normaliser_batch_and_per_episode():
     # m * max(episode length, 1)
     np.testing.assert_allclose(per, np.repeat([[6.0], [3.0], [3.0]], 3, axis=1))
     np.testing.assert_allclose(E.loss_normaliser(jnp.zeros((2, 2)), M.make_method("iw")), 1.0)
+    # m episodes x T steps with m != T (a square mask hides a swapped axis)
+    per = E.loss_normaliser(mask[:2], M.make_method("iw-ref"))
+    np.testing.assert_allclose(per, np.repeat([[4.0], [2.0]], 3, axis=1))
