@@ -48,7 +48,8 @@ mkdir -p "$M" "$R/report"
 left() { echo $(( DEADLINE - ($(date +%s) - T0) )); }
 
 if [ "${SKIP_INSTALL:-0}" != 1 ]; then
-  $PY -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
+  # a warm machine keeps .site (git-ignored) from the previous call
+  [ -d .site/mujoco ] && [ -d .site/brax ] || $PY -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
     --target .site .whl/*.whl 2>&1 | tail -3 | tee -a "$LOG"
   export PYTHONPATH=$PWD/.site:$PWD${PYTHONPATH:+:$PYTHONPATH}
 else
@@ -108,7 +109,7 @@ if [ "${THROUGHPUT:-1}" = 1 ]; then
   timeout "$cap" $PY benchmarks/train_throughput.py --sweep-batch --changes "$CHANGES" \
     --seeds "$SEEDS" --methods "$METHODS" --profiles "$PROFILES" \
     --envs "${THROUGHPUT_ENVS:-hopper,reacher-I,halfcheetah,swimmer}" \
-    --split-envs "${THROUGHPUT_SPLIT:-hopper}" \
+    --split-envs "${THROUGHPUT_SPLIT:-hopper}" --trpo-parts \
     --iterations "${THROUGHPUT_ITERS:-3}" --out "$R/throughput.json" 2>&1 | tee -a "$LOG"
 fi
 

@@ -16,7 +16,12 @@ sweep). Per env:
 * ``rollout`` (envs in ``--split-envs``): the same rollouts (policy forward pass + env
   step, the loop's sampling) without the update, so ``update_share = 1 - rollout_s /
   train_s`` tells where the time goes;
-* ``ratio`` = train / raw (target >= 0.7).
+* ``ratio`` = train / raw (target >= 0.7);
+* ``trpo_parts`` (``--trpo-parts``, TRPO envs): one TRPO step on a random batch of the
+  sweep's shape, timed whole and by piece (the surrogate's gradient, one Fisher-vector
+  product as :func:`irljax.trpo.fisher_vector_product` computes it, and the same
+  product in Gauss-Newton form from one ``jax.linearize`` of the policy, checked equal),
+  to show where the update spends its time.
 
 Rows are printed and written as they finish, so a run stopped at a time limit keeps them.
 """
@@ -30,6 +35,7 @@ import sys
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -46,17 +52,23 @@ from irljax.train import init_policy, make_adapt, make_env, policy_network  # no
 SUITE_OF_ENV = {"reacher-I": "reacher-I", "swimmer": "swimmer", "hopper": "hopper"}
 
 
-def _time(fn, *args) -> tuple[float, float]:
-    """(compile + first call seconds, best of two timed calls)."""
+def _first(fn) -> float:
+    """Seconds of the first call (compile included)."""
     t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - t0
-    best = float("inf")
-    for _ in range(2):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
-    return first, best
+    jax.block_until_ready(fn())
+    return time.perf_counter() - t0
+
+
+def _interleaved(fns: dict, rounds: int) -> dict:
+    """Best seconds of each zero-argument program over ``rounds`` rounds that call every
+    program once in turn: on a shared machine every program sees the same load."""
+    best = {k: float("inf") for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn())
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
 
 
 def suite_for(name: str, a) -> object:
@@ -90,7 +102,8 @@ def measure_env(name: str, a) -> dict:
     horizon = cfg.horizon or env.horizon
     steps = runs * m * horizon * cfg.iterations
 
-    raw = mjx_throughput.measure(suite.env, runs * m, horizon, 2, {})
+    raw_fn = mjx_throughput.make_program(env, runs * m, horizon)
+    raw_key = jax.random.key(3)
 
     keys = jax.random.split(jax.random.key(0), runs)
     params = jax.vmap(env.sample_params)(jax.random.split(jax.random.key(1), runs))
@@ -99,7 +112,6 @@ def measure_env(name: str, a) -> dict:
     meth = jax.tree.map(lambda x: np.asarray(x)[sel], methods)
     args = put_sharded((keys, params, theta, meth), mesh)
     train = sharded_vmap(make_adapt(cfg), mesh)
-    train_first, train_s = _time(train, *args)
 
     net = policy_network(cfg, env)
 
@@ -122,8 +134,14 @@ def measure_env(name: str, a) -> dict:
         return total
 
     split = name in a.split_envs.split(",")
+    fns = {"raw": lambda: raw_fn(raw_key), "train": lambda: train(*args)}
     if split:
-        roll_first, roll_s = _time(sharded_vmap(sample_only, mesh), *args)
+        roll = sharded_vmap(sample_only, mesh)
+        fns["rollout"] = lambda: roll(*args)
+    first = {k: _first(f) for k, f in fns.items()}
+    best = _interleaved(fns, a.rounds)
+    raw_rate = runs * m * horizon / best["raw"]
+    train_s = best["train"]
     dev = jax.devices()[0]
     row = {
         "env": name,
@@ -134,22 +152,110 @@ def measure_env(name: str, a) -> dict:
         "batch_envs": runs * m,
         "iterations": cfg.iterations,
         "device": f"{dev.platform} {dev.device_kind}",
-        "raw_env_steps_per_s": raw["env_steps_per_s"],
-        "raw_compile_s": raw["compile_s"],
+        "raw_env_steps_per_s": raw_rate,
+        "raw_compile_plus_run_s": first["raw"],
         "train_env_steps_per_s": steps / train_s,
         "train_run_s": train_s,
-        "train_compile_plus_run_s": train_first,
-        "ratio": (steps / train_s) / raw["env_steps_per_s"],
+        "train_compile_plus_run_s": first["train"],
+        "ratio": (steps / train_s) / raw_rate,
+        "timing": f"best of {a.rounds} interleaved rounds",
     }
     if split:
+        roll_s = best["rollout"]
         row.update(
             rollout_env_steps_per_s=steps / roll_s,
             rollout_run_s=roll_s,
-            rollout_compile_plus_run_s=roll_first,
-            rollout_ratio=(steps / roll_s) / raw["env_steps_per_s"],
+            rollout_compile_plus_run_s=first["rollout"],
+            rollout_ratio=(steps / roll_s) / raw_rate,
             update_share=max(0.0, 1.0 - roll_s / train_s),
         )
     return row
+
+
+def trpo_parts(name: str, runs: int, m: int, horizon: int, repeats: int = 3) -> dict:
+    """Milliseconds of the pieces of one vmapped TRPO step (``runs`` runs of ``m x
+    horizon`` samples, the suite's policy network and TRPO settings), on random data."""
+    from jax.flatten_util import ravel_pytree
+
+    from irljax import trpo
+    from irljax.policy import GaussianMLP, gaussian_kl, gaussian_logp, init_params
+
+    env = make_env(name)
+    obs_size, act_size = env.obs_size, env.action_size
+    net = GaussianMLP(act_size, (100, 100))
+    cfg = trpo.TRPOConfig(max_kl=1e-3, damping=1e-2, cg_iters=10, ls_steps=10)
+
+    def problem(key):
+        k1, k2, k3, k4 = jax.random.split(key, 4)
+        theta = init_params(net, k1, obs_size, 1.0, 0.0)
+        obs = jax.random.normal(k2, (m, horizon, obs_size))
+        act = jax.random.normal(k3, (m, horizon, act_size))
+        coef = jax.random.normal(k4, (m, horizon))
+        mean0, log_std0 = distribution(net, theta, obs, 1.0)
+        logp0 = gaussian_logp(mean0, log_std0, act)
+
+        def surrogate(p):
+            mean, log_std = distribution(net, p, obs, 1.0)
+            return jnp.sum(jnp.exp(gaussian_logp(mean, log_std, act) - logp0) * coef)
+
+        def kl(p):
+            mean, log_std = distribution(net, p, obs, 1.0)
+            return gaussian_kl(mean0, log_std0, mean, log_std).mean()
+
+        return theta, obs, surrogate, kl
+
+    def gauss_newton_fvp(theta, obs):
+        (mean, log_std), lin = jax.linearize(lambda p: distribution(net, p, obs, 1.0), theta)
+        transpose = jax.linear_transpose(lin, theta)
+        _, unravel = ravel_pytree(theta)
+        n = mean.shape[0] * mean.shape[1]
+
+        def fvp(v):
+            d_mean, d_log_std = lin(unravel(v))
+            (g,) = transpose((d_mean * jnp.exp(-2.0 * log_std) / n, 2.0 * d_log_std))
+            return ravel_pytree(g)[0] + cfg.damping * v
+
+        return fvp
+
+    def piece(which):
+        def f(key):
+            theta, obs, surrogate, kl = problem(key)
+            v = ravel_pytree(theta)[0]
+            if which == "setup":
+                return surrogate(theta)
+            if which == "grad":
+                return ravel_pytree(jax.grad(surrogate)(theta))[0].sum()
+            if which == "fvp":
+                return trpo.fisher_vector_product(kl, theta, cfg.damping)(v).sum()
+            if which == "gn_fvp":
+                return gauss_newton_fvp(theta, obs)(v).sum()
+            if which == "gn_error":
+                a = trpo.fisher_vector_product(kl, theta, cfg.damping)(v)
+                return jnp.abs(gauss_newton_fvp(theta, obs)(v) - a).max() / jnp.abs(a).max()
+            new, info = trpo.trpo_step(theta, surrogate, kl, cfg)
+            return ravel_pytree(new)[0].sum() + info.num_backtracks
+
+        return jax.jit(jax.vmap(f))
+
+    keys = jax.random.split(jax.random.key(0), runs)
+    fns = {w: piece(w) for w in ("setup", "grad", "fvp", "gn_fvp", "trpo_step")}
+    for f in fns.values():
+        jax.block_until_ready(f(keys))
+    best = _interleaved({w: (lambda f=f: f(keys)) for w, f in fns.items()}, repeats)
+    setup = best["setup"]
+    ms = {f"{w}_ms": 1e3 * t for w, t in best.items()}
+    # minus the shared setup (random batch + one forward pass)
+    net_ms = {f"{w}_net_ms": 1e3 * max(best[w] - setup, 0.0) for w in ("grad", "fvp", "gn_fvp")}
+    step_net = max(best["trpo_step"] - setup, 1e-9)
+    return {
+        **ms,
+        **net_ms,
+        "trpo_step_net_ms": 1e3 * step_net,
+        "fvp_share_of_step": (cfg.cg_iters + 1) * max(best["fvp"] - setup, 0.0) / step_net,
+        "gn_fvp_relative_error": float(np.max(np.asarray(piece("gn_error")(keys)))),
+        "runs": runs,
+        "samples_per_run": m * horizon,
+    }
 
 
 def main(argv=None) -> None:
@@ -169,6 +275,8 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--split-envs", default="", help="envs whose rollouts are also timed alone (comma-sep.)"
     )
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved timing rounds")
+    ap.add_argument("--trpo-parts", action="store_true", help="time the TRPO step's pieces")
     ap.add_argument("--out", default="benchmarks/train_throughput.json")
     a = ap.parse_args(argv)
     dev = jax.devices()[0]
@@ -182,6 +290,8 @@ def main(argv=None) -> None:
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     for name in a.envs.split(","):
         row = measure_env(name.strip(), a)
+        if a.trpo_parts and row["learner"] == "trpo":
+            row["trpo_parts"] = trpo_parts(row["suite"], row["runs"], row["episodes"], 100)
         out["rows"].append(row)
         print(json.dumps(row), flush=True)
         with open(a.out + ".tmp", "w") as f:
