@@ -711,7 +711,9 @@ def _row_nanmean(x: np.ndarray) -> np.ndarray:
 
 def mean_curves(plan: SeqPlan, gathered):
     """Seed- and sequence-mean return along the sequence (or stream) per profile, method
-    (and trigger): one row per iteration, the x axis of the figure."""
+    (and trigger): one row per iteration, the x axis of the figure. Runs with a
+    non-finite value are left out (as in the tables; ``runs`` counts those kept, NaN
+    where none is); a stream's ``alarm_rate`` is over every run."""
     import pandas as pd
 
     idx = plan.index
@@ -731,15 +733,17 @@ def mean_curves(plan: SeqPlan, gathered):
     extra = {}
     if plan.spec.kind == "stream":
         extra["alarm_rate"] = np.asarray(gathered["alarms"], np.float64)
+    ok = gathered["finite"].reshape(len(ret), -1).all(1)
     for (p, m, t), rows in groups.items():
+        kept = [r for r in rows if ok[r]]
         d = {
             "profile": p,
             "method": m,
             "trigger": t,
             "iteration": np.arange(T),
             "change": np.arange(T) // per,
-            "avg_return": ret[rows].mean(0),
-            "runs": len(rows),
+            "avg_return": ret[kept].mean(0) if kept else np.full(T, np.nan),
+            "runs": len(kept),
         }
         for k, v in extra.items():
             d[k] = v[rows].mean(0)
