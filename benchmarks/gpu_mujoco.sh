@@ -4,7 +4,7 @@
 # benchmarks/results/mujoco-plan.md):
 #
 #   OUT=/some/dir [DEADLINE=530] [RESUME="a.tar.gz b.tar.gz"] [THROUGHPUT=1] \
-#     bash benchmarks/gpu_mujoco.sh [suites...]          (default: reacher-I reacher-III)
+#     bash benchmarks/gpu_mujoco.sh [suites...]          (default: reacher-I)
 #
 # Scale (defaults = the plan's): CHANGES (20), SEEDS (1), METHODS
 # (random,pretrained,prpg,proposed,proposed-ref), PROFILES (public-code,paper),
@@ -31,7 +31,7 @@ T0=$(date +%s)
 OUT=${OUT:-results/gpu-mujoco}
 DEADLINE=${DEADLINE:-530}
 PY=${PY:-python3}
-SUITES=${*:-reacher-I reacher-III}
+SUITES=${*:-reacher-I}
 CHANGES=${CHANGES:-20}
 SEEDS=${SEEDS:-1}
 METHODS=${METHODS:-random,pretrained,prpg,proposed,proposed-ref}
@@ -145,7 +145,7 @@ for s in $SUITES; do
   rc=$?
   if [ $rc = 2 ] && grep -q "holds results of a different run" "$R/$s.log"; then
     echo "[$s] checkpoint from other code/options: starting afresh" | tee -a "$LOG"
-    mv "$M/$s" "$R/stale-$s"
+    mv "$M/$s" "$R/stale-$s-$(date +%s)"
     cap=$(( $(left) - 25 ))
     [ "$cap" -ge 30 ] && timeout "$cap" $PY -m irljax run "$s" --out "$M/$s" --no-latency \
       --quiet $opts >"$R/$s.log" 2>&1
@@ -154,6 +154,7 @@ for s in $SUITES; do
   tail -3 "$R/$s.log" | tee -a "$LOG"
   echo "[$s] rc=$rc $(( $(date +%s) - start ))s" | tee -a "$LOG"
   pack
+  packed=1
 done
-pack
+[ "${packed:-0}" = 1 ] || pack
 echo "total $(( $(date +%s) - T0 ))s" | tee -a "$LOG"
