@@ -49,9 +49,10 @@ fig4: $(STAMP)
 	$(BIN)/python -m irljax fig4 --out $(RESULTS)/fig4.png
 
 # Mutation testing (slow: about half an hour on a 2-core CPU). mutmut mutates
-# irljax/estimators.py and runs, for each mutant, the fast tests that cover the mutated
-# function ([tool.mutmut] in pyproject.toml); starts afresh each time, then lists the
-# survivors (`mutmut show NAME` prints one's diff). A recorded run:
+# irljax/estimators.py and irljax/store.py and runs, for each mutant, the fast tests that
+# cover the mutated function ([tool.mutmut] in pyproject.toml); starts afresh each time,
+# then lists the survivors (`mutmut show NAME` prints one's diff). One file only:
+# `rm -rf mutants && .venv/bin/mutmut run "irljax.store.*"`. Recorded runs:
 # benchmarks/results/mutation/README.md.
 mutate: $(STAMP)
 	rm -rf mutants
