@@ -68,7 +68,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def spec_from_args(args):
-    from irljax.sequence_run import SequenceSpec
+    from irljax.sequence_plan import SequenceSpec
 
     ph = {}
     for k, v in args.ph:

@@ -52,7 +52,13 @@ def code_version() -> str:
     return f"{irljax.__version__}+{h.hexdigest()[:12]}"
 
 
-_NOT_HASHED = ("irljax/report", "irljax/cli.py", "irljax/__main__.py")
+_NOT_HASHED = (
+    "irljax/report",
+    "irljax/cli.py",
+    "irljax/cli_options.py",
+    "irljax/cli_sequence.py",
+    "irljax/__main__.py",
+)
 
 
 def _checkpointer():

@@ -177,7 +177,8 @@ def test_stream_cli_writes_tables_and_figure_and_resumes_without_recomputing(tmp
 
 
 def test_resuming_with_other_settings_is_refused_and_touches_nothing(tmp_path):
-    from irljax.sequence_run import _Recorded, run_sequence
+    from irljax.sequence_plan import _Recorded
+    from irljax.sequence_run import run_sequence
     from irljax.store import CheckpointError, check_or_write_manifest, manifest_for
 
     suite = get_suite(
@@ -203,3 +204,23 @@ def test_resuming_with_other_settings_is_refused_and_touches_nothing(tmp_path):
     assert (out / "manifest.json").read_text() == before
     assert (out / "changes.csv").read_text() == "earlier results\n"
     assert not (out / "pretrain").exists()
+
+
+def test_the_command_line_of_irljax_sequence_does_not_block_resuming(tmp_path, monkeypatch):
+    """cli_options.py and cli_sequence.py shape no results: editing them keeps the code
+    version a resumed folder is checked against; the library modules still count."""
+    from irljax import store as S
+
+    root = tmp_path / "src"
+    files = ("irljax/cli_options.py", "irljax/cli_sequence.py", "irljax/sequence_run.py")
+    for rel in files:
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text("x = 1\n")
+    monkeypatch.setattr(S, "__file__", str(root / "irljax" / "store.py"))
+    base = S.code_version()
+    for rel in files:
+        (root / rel).write_text("x = 2\n")
+        changed = S.code_version() != base
+        (root / rel).write_text("x = 1\n")
+        assert changed == (rel == "irljax/sequence_run.py"), rel
+    assert all((ROOT / rel).is_file() for rel in files)  # the real names, not stale ones
