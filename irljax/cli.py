@@ -5,6 +5,7 @@
     irljax report RESULTS_DIR [--out DIR]                                 tables + figures
     irljax sequence SUITE [--n-changes N] [--stream] [--out DIR] [options]  issue 12
     irljax fig4   [--out PATH]                                            Fig. 4-style picture
+    irljax render SUITE_DIR [--method M] [--change C] [--seed S]          MJX before/after HTML
     irljax list                                                           envs, methods, suites
 
 Every option is validated (unknown suite, method or key, impossible size) before
@@ -249,6 +250,17 @@ def cmd_fig4(args) -> int:
     return 0
 
 
+def cmd_render(args) -> int:
+    from irljax.render_run import render_adaptation
+
+    _compilation_cache()
+    r = render_adaptation(
+        args.suite_dir, args.method, args.change, args.seed, args.profile, args.out, args.iterations
+    )
+    print(f"before: {r.before}\nafter: {r.after}\nindex: {r.index}")
+    return 0
+
+
 def cmd_list(args) -> int:
     if getattr(args, "profile", None):
         from irljax.profiles import describe
@@ -316,6 +328,16 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", default="results/fig4.png")
     f.add_argument("--seed", type=int, default=0)
     f.set_defaults(func=cmd_fig4)
+
+    rn = sub.add_parser("render", help="HTML of one MuJoCo adaptation, before and after")
+    rn.add_argument("suite_dir", help="one MuJoCo suite's results folder")
+    rn.add_argument("--method", default="proposed", help="method label (default proposed)")
+    rn.add_argument("--change", type=int, default=0, help="change index (default 0)")
+    rn.add_argument("--seed", type=int, default=0, help="seed index (default 0)")
+    rn.add_argument("--profile", help="profile (default: the suite's first)")
+    rn.add_argument("--iterations", type=_positive, help="adapt only this many iterations")
+    rn.add_argument("--out", help="output folder (default SUITE_DIR/render/<run>)")
+    rn.set_defaults(func=cmd_render)
 
     from irljax.cli_sequence import add_parser as add_sequence_parser
 
