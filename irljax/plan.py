@@ -52,8 +52,12 @@ def train_config(
         batch_episodes=suite.batch_episodes,
         learner=suite.learner,
     )
-    if not pretrain and "target_eval_iterations" not in config_overrides:
-        cfg = cfg.replace(target_eval_iterations=_target_eval_window(suite, method_overrides))
+    if "target_eval_iterations" not in config_overrides:
+        # Pretraining is on-policy in every iteration (``scratch``): its batch is the
+        # target policy's, so it never samples the target again (same numbers, half the
+        # rollouts).
+        window = 0 if pretrain else _target_eval_window(suite, method_overrides)
+        cfg = cfg.replace(target_eval_iterations=window)
     return cfg.replace(**config_overrides) if config_overrides else cfg
 
 
@@ -292,4 +296,18 @@ def plan_suite(
     # folder can be resumed on another number of devices.
     batch = int(math.ceil(chunk_size / n_dev) * n_dev)
     tag = "" if changes_subset is None else "_changes_" + "-".join(map(str, changes_subset))
-    return Plan(suite, out, cfg, pre_cfg, vs, methods, scratch, index, chunk_size, batch, mesh, tag)
+    return Plan(
+        suite,
+        out,
+        cfg,
+        pre_cfg,
+        vs,
+        methods,
+        scratch,
+        index,
+        chunk_size,
+        batch,
+        mesh,
+        tag,
+        method_overrides=method_overrides,
+    )

@@ -1,0 +1,65 @@
+"""The pretraining program never samples the target policy twice (its batch is always
+on-policy), and the summary's per-profile lr follows ``--set lr``."""
+
+import dataclasses
+import json
+
+import jax
+import numpy as np
+
+from irljax.plan import method_table, train_config
+from irljax.suites import get_suite
+from irljax.sweep import run_suite
+from irljax.train import make_pretrain
+
+SMALL = dict(horizon=5)
+
+
+def _suite(**kw):
+    return dataclasses.replace(
+        get_suite("nav-I"),
+        changes=1,
+        seeds=1,
+        iterations=2,
+        pretrain_iterations=3,
+        batch_episodes=3,
+        methods=("random", "pretrained"),
+        lr_grid=(),
+        **kw,
+    )
+
+
+def test_pretraining_skips_the_second_rollout_with_the_same_numbers():
+    suite = _suite(profiles=("paper", "public-code"))
+    cfg = train_config(suite, pretrain=True, **SMALL)
+    assert cfg.target_eval_iterations == 0
+    _, scratch = method_table(suite)
+    import envs
+
+    prev, _ = envs.make("nav-I").sample_change(jax.random.key(3))
+    outs = {}
+    for window in (0, None):
+        fn = jax.jit(
+            jax.vmap(
+                make_pretrain(cfg.replace(target_eval_iterations=window)), in_axes=(None, None, 0)
+            )
+        )
+        params, met = fn(jax.random.key(1), prev, scratch)
+        outs[window] = (jax.tree.leaves(params), np.asarray(met.avg_return))
+    for a, b in zip(outs[0][0], outs[None][0], strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    np.testing.assert_array_equal(outs[0][1], outs[None][1])
+
+
+def test_summary_profile_lr_follows_a_method_override(tmp_path):
+    suite = _suite(profiles=("paper",))
+    run_suite(
+        suite,
+        tmp_path / "s",
+        method_overrides={"lr": 0.0123},
+        config_overrides=SMALL,
+        progress=False,
+        measure_latency=False,
+    )
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert summary["profile_lr"] == {"paper": 0.0123}
