@@ -23,10 +23,16 @@ LEARNERS = ("reinforce", "trpo")
 
 class Objective(NamedTuple):
     """surrogate: ``params -> scalar`` to maximise; kl: ``params -> scalar`` mean
-    KL(pi_old || pi_params) over the batch's valid steps."""
+    KL(pi_old || pi_params) over the batch's valid steps. Optional, for TRPO's cheaper
+    Gauss-Newton Fisher-vector products (:func:`irljax.trpo.gauss_newton_fvp`):
+    outputs: ``params -> (mean [m, T, A], log_std)`` of the policy on the batch and
+    weights ``[m, T]`` with ``kl(p) = sum(weights * gaussian_kl(outputs_old,
+    outputs(p)))``; without them TRPO differentiates ``kl`` twice."""
 
     surrogate: Callable[[Any], jax.Array]
     kl: Callable[[Any], jax.Array]
+    outputs: Callable[[Any], tuple[jax.Array, jax.Array]] | None = None
+    weights: jax.Array | None = None
 
 
 class StepInfo(NamedTuple):
@@ -70,7 +76,9 @@ def trpo_learner(cg_iters: int = 10, ls_steps: int = 10) -> Learner:
         config = trpo.TRPOConfig(
             max_kl=method.max_kl, damping=method.cg_damping, cg_iters=cg_iters, ls_steps=ls_steps
         )
-        params, info = trpo.trpo_step(params, objective.surrogate, objective.kl, config)
+        params, info = trpo.trpo_step(
+            params, objective.surrogate, objective.kl, config, objective.outputs, objective.weights
+        )
         return params, state, StepInfo(grad_norm=info.grad_norm)
 
     return Learner(init=lambda params: optax.EmptyState(), step=step)

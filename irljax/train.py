@@ -241,7 +241,11 @@ def batch_objective(net, batch: Batch, sig: Signal, method: M.MethodParams) -> O
         kls = gaussian_kl(sig.mean_old, sig.log_std_old, mean, log_std) * batch.mask
         return kls.sum() / jnp.maximum(batch.mask.sum(), 1.0)
 
-    return Objective(surrogate, kl)
+    # kl's policy outputs and per-step weights: TRPO's Gauss-Newton products
+    kl_weights = batch.mask / jnp.maximum(batch.mask.sum(), 1.0)
+    return Objective(
+        surrogate, kl, lambda p: distribution(net, p, batch.obs, method.tanh_mean), kl_weights
+    )
 
 
 def keep_unless(active, new, old):

@@ -12,6 +12,7 @@ from irljax.trpo import (
     TRPOInfo,
     conjugate_gradient,
     fisher_vector_product,
+    gauss_newton_fvp,
     trpo_step,
 )
 
@@ -128,6 +129,111 @@ def test_fvp_matches_explicit_hessian():
     # The KL Hessian at the old params is the Fisher: symmetric PSD.
     np.testing.assert_allclose(hess, hess.T, atol=1e-5)
     assert float(jnp.linalg.eigvalsh(hess).min()) > -1e-5
+
+
+# --------------------------------------------------------------------------
+# (5b) Gauss-Newton product == forward-over-reverse KL Hessian product
+# --------------------------------------------------------------------------
+
+
+def make_masked_mlp_problem(key, m=4, horizon=6, obs_dim=3, act_dim=2):
+    """The learners' shape of problem: the library's tanh-mean MLP policy on an
+    ``[m, T]`` batch whose mask ends some episodes early; the KL is the masked mean.
+    Returns (params, surrogate_fn, kl_fn, outputs_fn, weights)."""
+    from irljax.policy import GaussianMLP, distribution, gaussian_kl, gaussian_logp, init_params
+
+    net = GaussianMLP(act_dim, (8, 8))
+    kp, ko, ka, kc = jax.random.split(key, 4)
+    params = init_params(net, kp, obs_dim, 1.0, 0.0)
+    # a different log std per dimension, so M's 1/sigma^2 is not 1
+    log_std = jnp.linspace(-0.7, 0.4, act_dim)
+    params = {"params": {**params["params"], "log_std": log_std}}
+    obs = jax.random.normal(ko, (m, horizon, obs_dim))
+    act = jax.random.normal(ka, (m, horizon, act_dim))
+    coef = jax.random.normal(kc, (m, horizon))
+    lengths = jnp.array([horizon, 2, horizon - 1, 1])[:m]
+    mask = (jnp.arange(horizon)[None, :] < lengths[:, None]).astype(jnp.float32)
+    coef = coef * mask
+
+    def outputs_fn(p):
+        return distribution(net, p, obs, 1.0)
+
+    mean0, log_std0 = outputs_fn(params)
+    logp0 = gaussian_logp(mean0, log_std0, act)
+
+    def surrogate_fn(p):
+        mean, log_std = outputs_fn(p)
+        return jnp.sum(jnp.exp(gaussian_logp(mean, log_std, act) - logp0) * coef)
+
+    def kl_fn(p):
+        mean, log_std = outputs_fn(p)
+        kls = gaussian_kl(mean0, log_std0, mean, log_std) * mask
+        return kls.sum() / jnp.maximum(mask.sum(), 1.0)
+
+    weights = mask / jnp.maximum(mask.sum(), 1.0)
+    return params, surrogate_fn, kl_fn, outputs_fn, weights
+
+
+def test_gauss_newton_fvp_matches_kl_hessian_product():
+    params, _, kl_fn, outputs_fn, weights = make_masked_mlp_problem(jax.random.PRNGKey(11))
+    flat, _ = ravel_pytree(params)
+    damping = 0.01
+    fvp = jax.jit(fisher_vector_product(kl_fn, params, damping))
+    gn = jax.jit(gauss_newton_fvp(outputs_fn, weights, params, damping))
+    for i in range(3):
+        v = jax.random.normal(jax.random.PRNGKey(20 + i), flat.shape)
+        a, b = np.asarray(fvp(v)), np.asarray(gn(v))
+        assert np.abs(b - a).max() <= 1e-5 * np.abs(a).max()
+    # without damping too (the KL's curvature alone), and masked-out steps don't count
+    v = jax.random.normal(jax.random.PRNGKey(30), flat.shape)
+    a = np.asarray(fisher_vector_product(kl_fn, params)(v))
+    b = np.asarray(gauss_newton_fvp(outputs_fn, weights, params)(v))
+    assert np.abs(b - a).max() <= 1e-5 * np.abs(a).max()
+    c = np.asarray(gauss_newton_fvp(outputs_fn, jnp.ones_like(weights), params)(v))
+    assert np.abs(c - a).max() > 1e-2 * np.abs(a).max()
+
+
+def test_step_with_gauss_newton_fvp_matches_step_without():
+    params, surrogate_fn, kl_fn, outputs_fn, weights = make_masked_mlp_problem(
+        jax.random.PRNGKey(12)
+    )
+    cfg = TRPOConfig(max_kl=1e-2, damping=1e-2)
+    old, info_old = jax.jit(lambda p: trpo_step(p, surrogate_fn, kl_fn, cfg))(params)
+    gn_step = jax.jit(lambda p: trpo_step(p, surrogate_fn, kl_fn, cfg, outputs_fn, weights))
+    new, info_new = gn_step(params)
+    assert bool(info_old.accepted) and bool(info_new.accepted)
+    assert int(info_old.num_backtracks) == int(info_new.num_backtracks)
+    # the same step up to float32 rounding, which 10 CG iterations amplify (~1e-4 here)
+    flat0 = ravel_pytree(params)[0]
+    step_old, step_new = ravel_pytree(old)[0] - flat0, ravel_pytree(new)[0] - flat0
+    assert float(jnp.linalg.norm(step_new - step_old)) <= 1e-3 * float(jnp.linalg.norm(step_old))
+    for a, b in zip(info_new, info_old, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-3, atol=1e-7)
+
+
+def test_learner_uses_gauss_newton_outputs_and_falls_back_without():
+    from irljax.learners import Objective, trpo_learner
+
+    params, surrogate_fn, kl_fn, outputs_fn, weights = make_masked_mlp_problem(
+        jax.random.PRNGKey(13)
+    )
+
+    class Method:
+        max_kl = 1e-2
+        cg_damping = 1e-2
+
+    learner = trpo_learner()
+    state = learner.init(params)
+
+    def step(objective):
+        return jax.jit(lambda p: learner.step(p, state, objective, Method)[0])(params)
+
+    gn = step(Objective(surrogate_fn, kl_fn, outputs_fn, weights))
+    fo = step(Objective(surrogate_fn, kl_fn))
+    flat0 = ravel_pytree(params)[0]
+    step_gn, step_fo = ravel_pytree(gn)[0] - flat0, ravel_pytree(fo)[0] - flat0
+    assert float(jnp.linalg.norm(step_fo)) > 1e-3
+    assert float(jnp.linalg.norm(step_gn - step_fo)) <= 1e-3 * float(jnp.linalg.norm(step_fo))
 
 
 # --------------------------------------------------------------------------
