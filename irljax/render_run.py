@@ -457,9 +457,12 @@ def report_links(root: str | os.PathLike, out_dir: str | os.PathLike) -> list[st
             info = json.loads(path.read_text())
             files = [(k, path.parent / info[k]["file"]) for k in ("before", "after")]
             rets = f"{info['before']['return']:.4g} -> {info['after']['return']:.4g}"
+            full = info["iterations"] == info["sweep_iterations"]
             what = (
                 f"{info['suite']}, {info['profile']}, {info['method']}, change {info['change']}, "
-                f"seed {info['seed']}, {info['iterations']} iterations"
+                f"seed {info['seed']}, {info['iterations']}"
+                + ("" if full else f" of {info['sweep_iterations']}")
+                + " iterations"
             )
         except (OSError, ValueError, KeyError, TypeError):
             continue

@@ -13,6 +13,7 @@ import pytest
 import irljax.train
 from irljax.cli import main
 from irljax.render_run import render_adaptation, report_links
+from irljax.report import write_report
 from irljax.store import CheckpointError, manifest_for, save_tree
 from irljax.suites import get_suite
 from irljax.sweep import run_suite, train_config
@@ -88,6 +89,33 @@ def test_errors_come_before_anything_is_compiled(tmp_path, monkeypatch, capsys):
     assert report_links(tmp_path, tmp_path) == []
 
 
+def test_report_links_point_at_the_rendered_files(tmp_path):
+    run = tmp_path / "results" / "reacher-I" / "render" / "modern_proposed_change0_seed0_iters1of5"
+    run.mkdir(parents=True)
+    info = {
+        "suite": "reacher-I",
+        "profile": "modern",
+        "method": "proposed",
+        "change": 0,
+        "seed": 0,
+        "iterations": 1,
+        "sweep_iterations": 5,
+        "before": {"file": "before.html", "return": -3.0},
+        "after": {"file": "after_iters1of5.html", "return": -2.5},
+    }
+    (run / "render.json").write_text(json.dumps(info))
+    (run.parent / "broken").mkdir()
+    (run.parent / "broken" / "render.json").write_text("{")  # skipped, not an error
+    (text,) = report_links(tmp_path / "results", tmp_path / "report")
+    where = "../results/reacher-I/render/modern_proposed_change0_seed0_iters1of5"
+    assert f"[after]({where}/after_iters1of5.html)" in text
+    assert f"[index]({where}/index.html)" in text
+    assert "1 of 5 iterations" in text and "-3 -> -2.5" in text
+    # a suite folder as the root finds the same run
+    text = "".join(report_links(run.parents[1], run.parents[1]))
+    assert "(render/modern_proposed_change0_seed0_iters1of5/index.html)" in text
+
+
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory):
     out = tmp_path_factory.mktemp("render") / "reacher-I"
@@ -126,3 +154,5 @@ def test_render_reproduces_the_sweeps_run_and_writes_the_viewer(swept):
     links = "".join(report_links(out.parent, out.parent))
     assert "(reacher-I/render/modern_proposed_change0_seed0/after.html)" in links
     assert "after_iters1of2.html" in links
+    tables = write_report(out)["tables"].read_text()
+    assert "(render/modern_proposed_change0_seed0/after.html)" in tables
