@@ -57,6 +57,7 @@ _NOT_HASHED = (
     "irljax/cli.py",
     "irljax/cli_options.py",
     "irljax/cli_sequence.py",
+    "irljax/render_run.py",
     "irljax/__main__.py",
 )
 

@@ -12,8 +12,9 @@ import pytest
 
 import irljax.train
 from irljax.cli import main
-from irljax.render_run import render_adaptation, report_links
+from irljax.render_run import render_adaptation
 from irljax.report import write_report
+from irljax.report.render_pages import report_links
 from irljax.store import CheckpointError, manifest_for, save_tree
 from irljax.suites import get_suite
 from irljax.sweep import run_suite, train_config

@@ -244,6 +244,7 @@ def test_code_version_hashes_code_and_assets_not_comments_report_or_caches(tmp_p
         "irljax/a.py": "x = 1\n",
         "irljax/report/r.py": "y = 1\n",
         "irljax/cli.py": "z = 1\n",
+        "irljax/render_run.py": "u = 1\n",
         "irljax/__pycache__/c.py": "w = 1\n",
         "envs/b.py": "v = 1\n",
         "envs/assets/m.xml": "<mujoco/>",
@@ -268,6 +269,7 @@ def test_code_version_hashes_code_and_assets_not_comments_report_or_caches(tmp_p
     assert after("irljax/a.py", "x = 1  # a comment\n\n") == base  # parsed, not bytes
     assert after("irljax/report/r.py", "y = 2\n") == base
     assert after("irljax/cli.py", "z = 2\n") == base
+    assert after("irljax/render_run.py", "u = 2\n") == base  # pictures, not results
     assert after("irljax/__pycache__/c.py", "w = 2\n") == base
     # a renamed file changes the hash even with the same contents
     (root / "irljax/a.py").rename(root / "irljax/b.py")

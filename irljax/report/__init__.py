@@ -25,10 +25,10 @@ import os
 import pathlib
 from collections.abc import Sequence
 
-from irljax import render_run
 from irljax.report import compare, figures, load, paper, stats, tables
 from irljax.report.load import ResultsError, load_results, load_summaries
 from irljax.report.paper import GROUPS, PAPER, PROFILES
+from irljax.report.render_pages import report_links
 from irljax.report.stats import (
     bootstrap_ci,
     cell_stats,
@@ -119,7 +119,7 @@ def write_report(
     if other:
         body += [f"Suites not in any paper table (ignored here): {', '.join(other)}.", ""]
     body += [t + "\n" for t in sections.values()]
-    body += render_run.report_links(root, out_dir)  # `irljax render` output, where present
+    body += report_links(root, out_dir)  # `irljax render` output, where present
     if paths:
         body.append("## Figures\n")
         body += [f"![{n}]({p.name})" for n, p in paths.items()]
