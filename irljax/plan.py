@@ -151,7 +151,10 @@ def auto_chunk_size(suite: Suite, n_devices: int, platform: str, n_runs: int | N
     budget = (8 << 30) if platform != "cpu" else (1 << 30)
     cap = max(1, budget // max(per_run_bytes, 1))
     if platform == "cpu":
-        cap = min(cap, 64)
+        # 16 runs a chunk: on 2 cores the vmapped adaptation ran at x1.00 / 0.97 / 1.02 of
+        # separate jitted runs with chunks of 16 and x0.91 / 0.94 / 0.94 with 50
+        # (benchmarks/speed.py, nav-I 148 runs, RESULTS.md section 2).
+        cap = min(cap, 16)
     n_runs = suite.runs if n_runs is None else n_runs
     n_chunks = max(1, math.ceil(n_runs / cap))
     size = math.ceil(n_runs / n_chunks)

@@ -71,12 +71,13 @@ def test_manifest_mismatch_names_the_field(tmp_path):
 
 
 def test_chunks_are_equal_so_the_last_is_not_mostly_padding():
-    """Item 7: 72 runs with a cap of 64 become two chunks of 36, not 64 + 64."""
+    """Item 7: 72 runs with the CPU cap of 16 become five chunks of 15 (75 computed), not
+    five of 16 (80)."""
     s = get_suite(
         "nav-I", changes=9, seeds=8, methods=("pretrained",), profiles=("modern",), lr_grid=()
     )
     assert s.runs == 72
-    assert auto_chunk_size(s, 1, "cpu") == 36
+    assert auto_chunk_size(s, 1, "cpu") == 15
 
 
 def test_change_subset_pretrains_only_that_change(tmp_path):
