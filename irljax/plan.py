@@ -227,11 +227,18 @@ def host_bytes_needed(suite: Suite) -> int:
     return suite.runs * (suite.iterations * per_iteration + 64)
 
 
+def host_memory_bytes() -> int | None:
+    """This machine's physical memory (None where the OS does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def check_memory(suite: Suite, fraction: float = 0.8) -> None:
     """Refuse, before anything is allocated, a suite whose results cannot fit in memory."""
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
+    total = host_memory_bytes()
+    if total is None:
         return
     need = host_bytes_needed(suite)
     if need > fraction * total:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import pathlib
 from typing import Any
 
@@ -216,9 +215,8 @@ def run_index(suite: Suite, n_variants: int, vs, n_modes: int = 1) -> dict[str, 
 
 
 def _check_host_memory(suite, spec, runs, fraction=0.8) -> None:
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
+    total = PL.host_memory_bytes()
+    if total is None:
         return
     iters = (spec.n_changes + 1 if spec.kind == "stream" else spec.n_changes) * (
         spec.period or suite.iterations

@@ -62,6 +62,7 @@ from irljax.store import (
     exists,
     load_tree,
     manifest_for,
+    require_chunk_size,
     save_tree,
 )
 from irljax.stream import PH_DEFAULTS, make_stream
@@ -245,11 +246,7 @@ def run_sequence(
             plan.env_overrides,
         ),
     )
-    if int(manifest["chunk_size"]) != plan.chunk_size:
-        raise CheckpointError(
-            f"{plan.out} was written with chunk size {manifest['chunk_size']}, not "
-            f"{plan.chunk_size}; resume with the same chunk size (or omit the option)"
-        )
+    require_chunk_size(plan.out, manifest, plan.chunk_size)
     t0 = time.time()
     with _lock(plan.out):
         envs_host = jax.tree.map(np.asarray, envs_ps)

@@ -181,6 +181,16 @@ def check_or_write_manifest(out: pathlib.Path, manifest: dict) -> dict:
     return manifest
 
 
+def require_chunk_size(out: pathlib.Path, manifest: dict, chunk_size: int) -> None:
+    """A folder resumes only with the chunk size it was written with (the chunks'
+    files are numbered by it)."""
+    if int(manifest["chunk_size"]) != chunk_size:
+        raise CheckpointError(
+            f"{out} was written with chunk size {manifest['chunk_size']}, not "
+            f"{chunk_size}; resume with the same chunk size (or omit the option)"
+        )
+
+
 def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 

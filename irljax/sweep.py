@@ -72,6 +72,7 @@ from irljax.store import (  # noqa: F401
     exists,
     load_tree,
     manifest_for,
+    require_chunk_size,
     save_tree,
     tidy_frame,
     tree_digest,
@@ -238,11 +239,7 @@ def run_suite(
     manifest = check_or_write_manifest(
         plan.out, manifest_for(suite, plan.cfg, method_overrides, plan.chunk_size, env_overrides)
     )
-    if int(manifest["chunk_size"]) != plan.chunk_size:
-        raise CheckpointError(
-            f"{plan.out} was written with chunk size {manifest['chunk_size']}, not "
-            f"{plan.chunk_size}; resume with the same chunk size (or omit the option)"
-        )
+    require_chunk_size(plan.out, manifest, plan.chunk_size)
     t_start = time.time()
     with _lock(plan.out):
         prev, new = profile_change_params(suite, env_overrides)
