@@ -25,6 +25,8 @@
 # WORK (default results/gpu-mujoco-work, git-ignored) holds the suites' folders;
 # IRLJAX_CACHE_DIR (default results/jax-cache) the compilation cache: both survive
 # between calls while the machine stays warm, so RESUME is needed only on a fresh one.
+# MIN_START (default 30): a suite starts only with at least that many seconds left before
+# the deadline (a suite cut mid-chunk loses that chunk; set it to a suite's expected time).
 # SKIP_INSTALL=1: use the installed mujoco/mjx/brax (a CPU dry run); PY: the interpreter.
 set -u
 T0=$(date +%s)
@@ -133,7 +135,7 @@ for s in $SUITES; do
     continue
   fi
   cap=$(( $(left) - 25 ))
-  if [ "$cap" -lt 30 ]; then
+  if [ "$cap" -lt "${MIN_START:-30}" ]; then
     echo "[$s] not started: ${cap}s left before the deadline" | tee -a "$LOG"
     continue
   fi
