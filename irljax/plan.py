@@ -95,12 +95,28 @@ def variants(suite: Suite, method_overrides: dict | None = None) -> list[Variant
 
 def _target_eval_window(suite: Suite, method_overrides: dict | None = None) -> int:
     """Iterations in which some method may sample from a policy other than the target:
-    the longest relaxation, and PRPG's reuse (psi decays geometrically: after 40
-    iterations psi <= 0.8^40 < 1e-3)."""
+    the longest relaxation, and PRPG's reuse until its probability psi0 * decay^n falls
+    below REUSE_NEGLIGIBLE (decay 0.8: 31 iterations; 0.5, locomotion: 10)."""
     vs = variants(suite, method_overrides)
     relax = max(math.ceil(v.values["relaxed_episodes"] / suite.batch_episodes) for v in vs)
-    reuse = 40 if any(v.values["reuse_prob"] > 0 for v in vs) else 0
+    reuse = max((reuse_window(v.values["reuse_prob"], v.values["reuse_decay"]) for v in vs),
+                default=0)
     return int(min(suite.iterations, max(relax, reuse)))
+
+
+REUSE_NEGLIGIBLE = 1e-3
+
+
+def reuse_window(psi0: float, decay: float, iterations: int = 10**9) -> int:
+    """First iteration n with psi0 * decay^n < REUSE_NEGLIGIBLE (0 without reuse); the
+    scores after it are the behaviour batch's, reused with probability < 1e-3."""
+    if psi0 <= REUSE_NEGLIGIBLE:
+        return 0
+    if decay >= 1.0:
+        return iterations
+    if decay <= 0.0:
+        return 1
+    return math.floor(math.log(REUSE_NEGLIGIBLE / psi0) / math.log(decay)) + 1
 
 
 def method_table(suite: Suite, method_overrides: dict[str, float] | None = None):

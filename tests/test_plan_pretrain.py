@@ -63,3 +63,19 @@ def test_summary_profile_lr_follows_a_method_override(tmp_path):
     )
     summary = json.loads((tmp_path / "s" / "summary.json").read_text())
     assert summary["profile_lr"] == {"paper": 0.0123}
+
+
+def test_target_eval_window_follows_prpg_decay():
+    from irljax.plan import REUSE_NEGLIGIBLE, reuse_window
+
+    for psi0, decay in ((1.0, 0.8), (1.0, 0.5), (0.3, 0.9)):
+        n = reuse_window(psi0, decay)
+        assert psi0 * decay**n < REUSE_NEGLIGIBLE <= psi0 * decay ** (n - 1)
+    assert reuse_window(0.0, 0.8) == 0
+    assert reuse_window(1.0, 1.0, iterations=77) == 77
+    # the adaptation program of a locomotion suite (PRPG decay 0.5, k/m = 4 relaxed
+    # iterations under `paper`) scores the target separately for 10 iterations, not 40
+    hop = dataclasses.replace(get_suite("hopper"), profiles=("public-code", "paper"))
+    assert train_config(hop).target_eval_iterations == 10
+    nav = dataclasses.replace(get_suite("nav-I"), profiles=("public-code",))
+    assert train_config(nav).target_eval_iterations == 31
