@@ -82,10 +82,17 @@ def tree_digest(tree) -> np.ndarray:
     return np.frombuffer(h.digest(), np.uint8).copy()
 
 
+def _as_array_if_scalar(x):
+    return np.asarray(x) if isinstance(x, (np.generic, bool, int, float)) else x
+
+
 def save_tree(path: pathlib.Path, tree: dict) -> None:
     """Atomic save (orbax writes a temporary folder and renames it when complete) with a
     checksum of the data, verified by :func:`load_tree`. Called on every process:
-    orbax's save is collective and writes from the primary."""
+    orbax's save is collective and writes from the primary. Numeric scalars are stored
+    as 0-d arrays (orbax restores a numpy scalar as a Python number, which would fail
+    the checksum)."""
+    tree = jax.tree.map(_as_array_if_scalar, tree)
     tree = {**tree, CHECKSUM_KEY: tree_digest(tree)}
     _checkpointer().save(path.resolve(), tree)
 

@@ -157,7 +157,9 @@ class Loop(NamedTuple):
 
     init(key, pretrained, method) -> LoopState
     step(state, n, env_params, pretrained, method) -> (state, Metrics)
-      ``n`` is the iteration index (a scan index, never batched); ``pretrained`` the
+      ``n`` is the iteration index (the scan index in :func:`make_adapt`; a stream's
+      detect mode passes a batched "iterations since reset", which is safe only with
+      ``target_eval_iterations=None``, as the stream sets it); ``pretrained`` the
       policy the method's importance weights and reuse refer to (theta*_{t-1}).
     """
 
@@ -203,7 +205,8 @@ def target_return(
         return evaluate()
     if eval_until == 0:
         return batch_return
-    # n is the scan index, never batched: a real branch even under vmap
+    # n is the scan index here (a batched n only comes with eval_until = iterations,
+    # handled above): a real branch even under vmap
     return jax.lax.cond(n < eval_until, evaluate, lambda: batch_return)
 
 

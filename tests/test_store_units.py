@@ -324,3 +324,12 @@ def test_runs_csv_has_exactly_the_tidy_columns(tmp_path):
     cols = list(S.tidy_frame(plan, gathered).columns)
     assert list(pd.read_csv(tmp_path / "runs.csv").columns) == cols
     assert list(pd.read_parquet(tmp_path / "runs.parquet").columns) == cols
+
+
+def test_save_tree_round_trips_numeric_scalars(tmp_path):
+    tree = {"f": np.float32(1.5), "i": np.int32(4), "p": 7, "a": np.arange(3)}
+    S.save_tree(tmp_path / "t", tree)
+    back = S.load_tree(tmp_path / "t", "scalars")
+    assert float(back["f"]) == 1.5 and int(back["i"]) == 4 and int(back["p"]) == 7
+    assert np.asarray(back["f"]).dtype == np.float32
+    np.testing.assert_array_equal(back["a"], np.arange(3))
