@@ -27,6 +27,8 @@
 # between calls while the machine stays warm, so RESUME is needed only on a fresh one.
 # MIN_START (default 30): a suite starts only with at least that many seconds left before
 # the deadline (a suite cut mid-chunk loses that chunk; set it to a suite's expected time).
+# RAW=1 (default): with the time left at the end, raw MJX stepping at RAW_BATCH (9000,
+# the sweep's runs x m) for RAW_ENVS, written to raw.json and the log.
 # SKIP_INSTALL=1: use the installed mujoco/mjx/brax (a CPU dry run); PY: the interpreter.
 set -u
 T0=$(date +%s)
@@ -158,5 +160,17 @@ for s in $SUITES; do
   pack
   packed=1
 done
+# Raw MJX stepping at the sweep's batch (RAW_BATCH envs = runs x m) with the time left:
+# the denominator of training/raw, the numerator being each suite's env-steps/s
+# (summary.json; compile included for the first suite of an env). Rows go to the log.
+raw_cap=$(( $(left) - 20 ))
+if [ "${RAW:-1}" = 1 ] && [ "$raw_cap" -ge 30 ]; then
+  echo "[raw] $(date -u +%FT%TZ) cap ${raw_cap}s batch ${RAW_BATCH:-9000}" | tee -a "$LOG"
+  timeout "$raw_cap" $PY benchmarks/mjx_throughput.py --batch "${RAW_BATCH:-9000}" \
+    --repeats 2 --envs "${RAW_ENVS:-reacher-I,hopper,halfcheetah,swimmer}" \
+    --out "$R/raw.json" 2>&1 | tee -a "$LOG"
+  cp "$R/raw.json" "$OUT/raw.json" 2>/dev/null
+  packed=0
+fi
 [ "${packed:-0}" = 1 ] || pack
 echo "total $(( $(date +%s) - T0 ))s" | tee -a "$LOG"
