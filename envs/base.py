@@ -105,6 +105,12 @@ class Environment:
         k_prev, k_new = jax.random.split(key)
         return self.sample_params(k_prev), self.sample_params(k_new)
 
+    def project_params(self, params: Any) -> Any:
+        """The nearest environment to ``params`` that keeps the invariants
+        :meth:`sample_params` guarantees (for params made by interpolating two sampled
+        ones, as a drifting stream does). Unbatched, traceable; the identity here."""
+        return params
+
     def check_params(
         self, params: Any, batch_dims: int | None = None, *, finite: bool = True
     ) -> int:

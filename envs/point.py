@@ -57,6 +57,44 @@ def puddle_hit(pos: jax.Array, params: PointParams) -> jax.Array:
     return jnp.any(d <= params.puddle_radii, axis=-1)
 
 
+def clear_of_start_and_goal(params: PointParams, margin: float = 1e-3) -> jax.Array:
+    """Puddle centres [P, 2] with every puddle that covers the start or the goal (as
+    :func:`puddle_hit` counts it) moved to the nearest point at distance >= radius +
+    ``margin`` from both: the layout invariant of :meth:`PointWorld.sample_params`.
+
+    Interpolating two valid layouts can break it (a puddle drifting over the start
+    freezes the agent: every move is rejected, every episode has the same return). The
+    nearest such centre lies on one of the two circles of radius ``radius + margin``
+    around start and goal: the radial projection onto one of them, or where they meet.
+    """
+    s, g = params.start, params.goal
+    c, r = params.puddle_centers, params.puddle_radii[:, None]  # [P, 2], [P, 1]
+    big = r + margin
+
+    def onto(q):  # radial projection of every centre onto the circle around q
+        v = c - q
+        n = jnp.linalg.norm(v, axis=-1, keepdims=True)
+        u = jnp.where(n > 0, v / jnp.maximum(n, 1e-30), jnp.array([1.0, 0.0]))
+        return q + big * u
+
+    d = jnp.linalg.norm(g - s)
+    half = jnp.sqrt(jnp.maximum(big**2 - (d / 2) ** 2, 0.0))  # [P, 1]
+    normal = jnp.array([s[1] - g[1], g[0] - s[0]]) / jnp.maximum(d, 1e-30)
+    meet = (d > 0) & (d < 2 * big)  # [P, 1]: the two circles cross
+    mid = (s + g) / 2
+    cands = jnp.stack([onto(s), onto(g), mid + half * normal, mid - half * normal])  # [4, P, 2]
+
+    def clear(x):
+        return (jnp.linalg.norm(x - s, axis=-1, keepdims=True) > r) & (
+            jnp.linalg.norm(x - g, axis=-1, keepdims=True) > r
+        )
+
+    ok = clear(cands) & jnp.stack([jnp.ones_like(meet), jnp.ones_like(meet), meet, meet])
+    cost = jnp.where(ok, jnp.linalg.norm(cands - c, axis=-1, keepdims=True), jnp.inf)
+    best = jnp.take_along_axis(cands, jnp.argmin(cost, axis=0)[None], axis=0)[0]
+    return jnp.where(clear(c), c, best)
+
+
 class PointWorld(Environment):
     """Point navigation with ``n_puddles`` circular puddles (0 = plain navigation).
 
@@ -144,6 +182,13 @@ class PointWorld(Environment):
 
         keys = jax.random.split(key, self.n_puddles)
         return jax.vmap(draw_one)(keys, p.puddle_radii)
+
+    def project_params(self, params: PointParams) -> PointParams:
+        """Every puddle that covers the start or the goal moved to the nearest centre that
+        covers neither (:func:`clear_of_start_and_goal`); other puddles stay bit for bit."""
+        if self.n_puddles == 0:
+            return params
+        return params.replace(puddle_centers=clear_of_start_and_goal(params))
 
     def check_params(self, params, batch_dims: int | None = None, *, finite: bool = True) -> int:
         """:meth:`Environment.check_params`, first naming a wrong number of puddles."""

@@ -9,7 +9,9 @@ pytree stacked [S] (S = ``n_segments``), the stream runs ``T = S * period`` iter
 At iteration t the environment is ``env_seq[t // period]`` (``sp.drift == 0``: a switch
 every ``period`` iterations) or, with ``sp.drift == 1``, every float leaf interpolated
 linearly from ``env_seq[s]`` towards ``env_seq[s + 1]`` over segment s (a goal moving
-along a path, puddles drifting; the last segment holds still).
+along a path, puddles drifting; the last segment holds still), then projected onto the
+env's valid layouts (``Environment.project_params``: a puddle drifting over the start or
+the goal slides around it, as the sampler never puts one there).
 
 Trigger modes (``sp.trigger``, a traced integer, so the three modes vmap together):
 
@@ -41,7 +43,7 @@ from flax import struct
 from irljax import methods as M
 from irljax.detect import PageHinkley, ph_init, ph_update
 from irljax.rollout import CURRENT
-from irljax.train import Metrics, TrainConfig, make_loop
+from irljax.train import Metrics, TrainConfig, make_env, make_loop
 
 TRIGGERS = ("announced", "blind", "detect")
 ANNOUNCED, BLIND, DETECT = 0, 1, 2
@@ -111,9 +113,11 @@ class StreamResult:
     final_params: object
 
 
-def env_at(env_seq, t, period: int, drift):
+def env_at(env_seq, t, period: int, drift, project=None):
     """The environment of iteration ``t``: segment ``t // period``, float leaves moved
-    ``drift * (t % period) / period`` of the way to the next segment."""
+    ``drift * (t % period) / period`` of the way to the next segment; ``project`` (the
+    env's :meth:`~envs.base.Environment.project_params`) then restores what the sampler
+    guarantees (e.g. no puddle over the start or the goal), in drifted layouts only."""
     n_seg = jax.tree.leaves(env_seq)[0].shape[0]
     seg = t // period
     nxt = jnp.minimum(seg + 1, n_seg - 1)
@@ -126,7 +130,10 @@ def env_at(env_seq, t, period: int, drift):
         # where, not a + 0 * (b - a): exact in switch mode even for inf leaves
         return jnp.where(frac > 0, a + frac.astype(x.dtype) * (x[nxt] - a), a)
 
-    return jax.tree.map(leaf, env_seq)
+    params = jax.tree.map(leaf, env_seq)
+    if project is None:
+        return params
+    return _select(frac > 0, project(params), params)
 
 
 def _select(pred, a, b):
@@ -148,6 +155,7 @@ def make_stream(config: TrainConfig, period: int, n_segments: int):
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     total = period * n_segments
     loop = make_loop(config.replace(iterations=total, target_eval_iterations=None))
+    project = make_env(config.env).project_params
 
     def stream(key, env_seq, initial, method: M.MethodParams, sp: StreamParams):
         got = jax.tree.leaves(env_seq)[0].shape[0]
@@ -172,7 +180,9 @@ def make_stream(config: TrainConfig, period: int, n_segments: int):
                 lambda: (loop.init(k_reset, ls.params, method), ls.params, jnp.int32(0), ph_init()),
                 lambda: (ls, ref, since, ph),
             )
-            ls, met = loop.step(ls, since, env_at(env_seq, t, period, sp.drift), ref, method)
+            ls, met = loop.step(
+                ls, since, env_at(env_seq, t, period, sp.drift, project), ref, method
+            )
             feed = (met.behaviour == CURRENT) & (since >= sp.ph_warmup)
             ph_new, alarm = ph_update(
                 ph, met.behaviour_return, sp.ph_delta, sp.ph_lambda, sp.ph_memory

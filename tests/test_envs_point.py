@@ -216,3 +216,28 @@ def test_out_of_range_values_and_dtypes_are_refused():
     with pytest.raises(envs.EnvParamsError, match="concrete"):
         jax.jit(env.validate)(p)
     assert env.validate(p) == 0
+
+
+def test_project_params_clears_start_and_goal_and_keeps_valid_layouts():
+    """A puddle over the start (or the goal) moves to the nearest centre that covers
+    neither, as the sampler guarantees; a valid layout comes back bit for bit."""
+    env = envs.make("nav-III")
+    p = env.default_params().replace(goal=jnp.array([0.3, 0.0]))
+    # puddle 0 (r 0.1) just off the start, puddle 1 (r 0.15) over the goal, puddle 2
+    # (r 0.2) between them: its two circles meet, so it goes where they cross
+    p = p.replace(puddle_centers=jnp.array([[0.0, 0.05], [0.3, -0.1], [0.15, 0.0]]))
+    q = env.project_params(p)
+    c = np.asarray(q.puddle_centers)
+    assert not bool(puddle_hit(q.start, q)) and not bool(puddle_hit(q.goal, q))
+    big = np.asarray(PUDDLE_RADII) + 1e-3
+    np.testing.assert_allclose(c[0], [0.0, big[0]], rtol=1e-6)  # radially off the start
+    np.testing.assert_allclose(c[1], [0.3, -big[1]], rtol=1e-6)  # radially off the goal
+    h = np.sqrt(big[2] ** 2 - 0.15**2)
+    np.testing.assert_allclose(np.abs(c[2]), [0.15, h], rtol=1e-5)  # where the circles cross
+    valid = env.sample_params(jax.random.key(3))
+    for a, b in zip(
+        jax.tree.leaves(env.project_params(valid)), jax.tree.leaves(valid), strict=True
+    ):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    plain = envs.make("nav-I").default_params()
+    assert envs.make("nav-I").project_params(plain) is plain

@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import envs
+from envs.point import puddle_hit
 from irljax import TrainConfig, make_adapt, make_method, stack_methods
 from irljax.sequence import sample_sequence
 from irljax.stream import (
@@ -110,3 +111,34 @@ def test_detection_summary_counts_delays_misses_and_false_alarms():
     d = detection_summary(a, period, max_delay=5)
     np.testing.assert_array_equal(d["delay"][0], [3, np.nan, np.nan])
     assert d["false_alarms"][0] == 3
+
+
+def test_drift_keeps_a_puddle_off_the_start_and_rwr1_finite():
+    """A puddle drifting straight across the start (two valid layouts) used to enclose it
+    halfway: no move escaped, the m returns were equal, RWR-1's beta = 1 / (std + 1e-6)
+    reached 1e6 and the next SGD step made the policy non-finite (issue 12, rwr1 in the
+    drifting nav-III stream). The drifted layouts are now projected onto valid ones."""
+    env = envs.make("nav-III")
+    seq = jax.tree.map(lambda x: jnp.stack([x, x]), env.default_params())
+    centres = [[[-0.4, -0.4], [0.4, -0.4], [0.35, 0.0]], [[-0.4, -0.4], [0.4, -0.4], [-0.35, 0.0]]]
+    seq = seq.replace(
+        puddle_centers=jnp.array(centres),
+        goal=jnp.array([[0.0, 0.4], [0.0, 0.4]]),
+        ctrl_cost=jnp.zeros(2),  # the public code's nav-III: equal returns, not just close
+    )
+    half = env_at(seq, jnp.int32(3), 6, jnp.float32(1.0), env.project_params)
+    assert not bool(puddle_hit(half.start, half)) and not bool(puddle_hit(half.goal, half))
+    np.testing.assert_array_equal(  # the other puddles drift as before, bit for bit
+        np.asarray(half.puddle_centers[:2]),
+        np.asarray(env_at(seq, jnp.int32(3), 6, jnp.float32(1.0)).puddle_centers[:2]),
+    )
+    cfg = TrainConfig(env="nav-III", iterations=1, batch_episodes=4, horizon=12, hidden=(8,))
+    meth = make_method(  # RWR-1 under the public-code learner (plain SGD)
+        "rwr1", adam=0.0, tanh_mean=1.0, normalize_actions=0.0, xavier_init=1.0, baseline=0.0
+    )
+    theta = init_policy(cfg, jax.random.key(1), meth)
+    r = jax.jit(make_stream(cfg, 6, 2))(
+        jax.random.key(2), seq, theta, meth, make_stream_params("blind", drift=True)
+    )
+    assert bool(np.all(np.asarray(r.metrics.finite)))
+    assert float(np.max(np.asarray(r.metrics.mean_weight_max))) < 100.0  # beta stays O(1)
