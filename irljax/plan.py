@@ -99,8 +99,9 @@ def _target_eval_window(suite: Suite, method_overrides: dict | None = None) -> i
     below REUSE_NEGLIGIBLE (decay 0.8: 31 iterations; 0.5, locomotion: 10)."""
     vs = variants(suite, method_overrides)
     relax = max(math.ceil(v.values["relaxed_episodes"] / suite.batch_episodes) for v in vs)
-    reuse = max((reuse_window(v.values["reuse_prob"], v.values["reuse_decay"]) for v in vs),
-                default=0)
+    reuse = max(
+        (reuse_window(v.values["reuse_prob"], v.values["reuse_decay"]) for v in vs), default=0
+    )
     return int(min(suite.iterations, max(relax, reuse)))
 
 
