@@ -214,6 +214,23 @@ class Environment:
           EnvParamsError: naming the field whose values are out of range.
         """
 
+    def embed_reason(self, source: Environment, horizon: int) -> str | None:
+        """Why this env's program cannot run the episodes of ``source``'s params (None:
+        it can, via :meth:`embed_params`). Suites of different envs share one compiled
+        program when one env embeds the others (:mod:`irljax.fuse`). Default: only the
+        env itself (the same id)."""
+        if source is self or source.name == self.name:
+            return None
+        return f"{self.name} does not embed {source.name}"
+
+    def embed_params(self, params: Any, source: Environment, horizon: int) -> Any:
+        """``source``'s (possibly batched) params as this env's, with the same episodes
+        for every ``horizon``-step rollout; see :meth:`embed_reason`."""
+        reason = self.embed_reason(source, horizon)
+        if reason is not None:
+            raise EnvParamsError(reason)
+        return params
+
     def validate(self, params: Any, batch_dims: int | None = None) -> int:
         """The Python-boundary check of params before compiling: call it on concrete
         params, e.g. a sweep's ``[changes]``-batched (prev, new) params with

@@ -25,6 +25,10 @@ from envs.base import Box, Environment, EnvParamsError, require
 PUDDLE_RADII = (0.10, 0.15, 0.20)
 MAX_SPEED = 0.1
 HALF_WIDTH = 0.5  # the unit square [-0.5, 0.5]^2
+# Where :func:`pad_puddles` puts the puddles a world does not have: a point moves at most
+# MAX_SPEED per axis and step, so within H steps it stays H * MAX_SPEED from its start
+# and never gets near (exactly representable in float32).
+INACTIVE_CENTRE = 1.0e6
 
 
 @struct.dataclass
@@ -55,6 +59,44 @@ def puddle_hit(pos: jax.Array, params: PointParams) -> jax.Array:
         return jnp.zeros(pos.shape[:-1], bool)
     d = jnp.linalg.norm(pos[..., None, :] - params.puddle_centers, axis=-1)
     return jnp.any(d <= params.puddle_radii, axis=-1)
+
+
+def pad_puddles(params: PointParams, n_puddles: int, horizon: int) -> PointParams:
+    """``params`` (possibly batched) of a world with fewer puddles as params of one with
+    ``n_puddles``: the extra puddles (radii from :data:`PUDDLE_RADII`, > 0 as
+    :meth:`PointWorld.check_values` requires) are centred at :data:`INACTIVE_CENTRE`,
+    out of reach within ``horizon`` steps, so :func:`puddle_hit` is False for them,
+    no move is rejected and the puddle term of the reward adds exactly -0.0: a Type I
+    world (paper Sec. IV-B, no puddles) runs in Type III's program with the same episodes,
+    bit for bit on CPU (benchmarks/RESULTS.md section 2)."""
+    centres = np.asarray(params.puddle_centers, np.float32)
+    have = centres.shape[-2]
+    if have > n_puddles:
+        raise EnvParamsError(f"params hold {have} puddles, more than {n_puddles}")
+    if have == n_puddles:
+        return params
+    batch = centres.shape[:-2]
+    radii = np.asarray(PUDDLE_RADII[have:n_puddles], np.float32)
+    reach = float(np.abs(np.asarray(params.start)).max(initial=0.0)) + horizon * MAX_SPEED
+    if not reach < INACTIVE_CENTRE - radii.max():
+        raise EnvParamsError(
+            f"a point can move {reach:g} from the origin in {horizon} steps, as far as the "
+            f"inactive puddles at {INACTIVE_CENTRE:g}: this horizon cannot run without puddles "
+            "in a puddle world's program"
+        )
+    far = np.full(batch + (n_puddles - have, 2), INACTIVE_CENTRE, np.float32)
+    return params.replace(
+        puddle_centers=jnp.asarray(np.concatenate([centres, far], axis=-2)),
+        puddle_radii=jnp.asarray(
+            np.concatenate(
+                [
+                    np.asarray(params.puddle_radii, np.float32),
+                    np.broadcast_to(radii, batch + radii.shape),
+                ],
+                axis=-1,
+            )
+        ),
+    )
 
 
 class PointWorld(Environment):
@@ -163,6 +205,26 @@ class PointWorld(Environment):
             require(self, params, field, lambda x: x >= 0, ">= 0")
         for field in ("squared_distance", "square_goal_test"):
             require(self, params, field, lambda x: (x == 0) | (x == 1), "0.0 or 1.0")
+
+    def embed_reason(self, source: Environment, horizon: int) -> str | None:
+        """A point world with at least ``source``'s puddles and its episode length runs
+        ``source``'s params (:func:`pad_puddles` adds inactive puddles); start, goal and
+        the reward's numbers are params already."""
+        if source is self:
+            return None
+        if not isinstance(source, PointWorld):
+            return f"{source.name} is not a point world"
+        if source.n_puddles > self.n_puddles:
+            return f"{source.name} has {source.n_puddles} puddles, {self.name} {self.n_puddles}"
+        if source.horizon != self.horizon:
+            return f"episode lengths differ ({source.name} {source.horizon}, {self.name} {self.horizon})"
+        return None
+
+    def embed_params(self, params: PointParams, source: Environment, horizon: int) -> PointParams:
+        reason = self.embed_reason(source, horizon)
+        if reason is not None:
+            raise EnvParamsError(f"{self.name}: cannot run {source.name}'s params: {reason}")
+        return pad_puddles(params, self.n_puddles, horizon)
 
     def reset(self, key: jax.Array, params: PointParams) -> tuple[jax.Array, PointState]:
         self.check_params(params, batch_dims=0, finite=False)  # static: free under jit
