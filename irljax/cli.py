@@ -1,7 +1,7 @@
 """Command line: ``irljax`` / ``python -m irljax``.
 
     irljax bench  [--suites nav-I,nav-II,nav-III] [--out DIR] [options]   run suites + report
-    irljax run    SUITE [--change I] [--out DIR] [options]                one suite (or change)
+    irljax run    SUITE [SUITE ...] [--change I] [--out DIR] [options]    suites (or a change)
     irljax report RESULTS_DIR [--out DIR]                                 tables + figures
     irljax sequence SUITE [--n-changes N] [--stream] [--out DIR] [options]  issue 12
     irljax fig4   [--out PATH]                                            Fig. 4-style picture
@@ -9,7 +9,9 @@
     irljax list                                                           envs, methods, suites
 
 Every option is validated (unknown suite, method or key, impossible size) before
-anything is compiled.
+anything is compiled. Suites run together (``bench``, or ``run`` with several) share one
+pretraining and one adaptation program where they can (navigation Types I and III:
+:mod:`irljax.fuse`); ``--no-fuse`` compiles each suite's own.
 """
 
 from __future__ import annotations
@@ -36,10 +38,17 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         help="learning rates of the step-size control for Pretrained and IW, comma-separated, "
         "or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
     )
-    add_execution_options(p).add_argument(
+    e = add_execution_options(p)
+    e.add_argument(
         "--no-latency",
         action="store_true",
         help="skip the single-run timing used by Table II / Fig. 6",
+    )
+    e.add_argument(
+        "--no-fuse",
+        action="store_true",
+        help="compile every suite's own programs (default: suites that can, e.g. nav-I and "
+        "nav-III, share one pretraining and one adaptation program; same results)",
     )
 
 
@@ -173,49 +182,10 @@ def _compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
-def cmd_bench(args) -> int:
-    from irljax.sweep import run_suite
+def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None):
+    from irljax.sweep import run_suite, run_suites
 
-    names = [n.strip() for n in args.suites.split(",") if n.strip()]
-    suites = [_suite_from_args(n, args) for n in names]
-    method_ov, config_ov = _overrides(args)
-    # before anything touches a JAX backend
-    _maybe_distributed(args)
-    _validate(suites, method_ov, config_ov, out=args.out)
-    env_ov = _env_overrides(args, suites)
-    root = pathlib.Path(args.out)
-    for s in suites:
-        run_suite(
-            s,
-            root / s.name,
-            chunk_size=args.chunk_size,
-            method_overrides=method_ov,
-            config_overrides=config_ov,
-            progress=not args.quiet,
-            measure_latency=not args.no_latency,
-            env_overrides=env_ov,
-        )
-    from irljax.report import write_report
-
-    paths = write_report(root)
-    print(f"results in {root}: " + ", ".join(str(p) for p in paths.values()))
-    return 0
-
-
-def cmd_run(args) -> int:
-    from irljax.sweep import run_suite
-
-    suite = _suite_from_args(args.suite, args)
-    method_ov, config_ov = _overrides(args)
-    # before anything touches a JAX backend
-    _maybe_distributed(args)
-    out = pathlib.Path(args.out or f"results/{suite.name}")
-    changes = None if args.change is None else [args.change]
-    _validate([suite], method_ov, config_ov, out=out, changes=changes)
-    env_ov = _env_overrides(args, [suite])
-    run_suite(
-        suite,
-        out,
+    common = dict(
         chunk_size=args.chunk_size,
         method_overrides=method_ov,
         config_overrides=config_ov,
@@ -224,10 +194,56 @@ def cmd_run(args) -> int:
         measure_latency=not args.no_latency,
         env_overrides=env_ov,
     )
+    if len(suites) == 1:
+        return [run_suite(suites[0], outs[0], **common)]
+    return run_suites(suites, outs, fuse=not args.no_fuse, **common)
+
+
+def _suite_names(names: list[str]) -> list[str]:
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"suite(s) listed twice: {dup}")
+    return names
+
+
+def cmd_bench(args) -> int:
+    names = _suite_names([n.strip() for n in args.suites.split(",") if n.strip()])
+    suites = [_suite_from_args(n, args) for n in names]
+    method_ov, config_ov = _overrides(args)
+    # before anything touches a JAX backend
+    _maybe_distributed(args)
+    _validate(suites, method_ov, config_ov, out=args.out)
+    env_ov = _env_overrides(args, suites)
+    root = pathlib.Path(args.out)
+    _run_all(args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov)
     from irljax.report import write_report
 
-    write_report(out.parent if args.report_parent else out)
-    print(f"results in {out}")
+    paths = write_report(root)
+    print(f"results in {root}: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def cmd_run(args) -> int:
+    names = _suite_names(list(args.suite))
+    suites = [_suite_from_args(n, args) for n in names]
+    method_ov, config_ov = _overrides(args)
+    # before anything touches a JAX backend
+    _maybe_distributed(args)
+    if len(suites) == 1:
+        out = pathlib.Path(args.out or f"results/{suites[0].name}")
+        outs = [out]
+    else:  # --out is the root, one folder per suite
+        out = pathlib.Path(args.out or "results")
+        outs = [out / s.name for s in suites]
+    changes = None if args.change is None else [args.change]
+    _validate(suites, method_ov, config_ov, out=out, changes=changes)
+    env_ov = _env_overrides(args, suites)
+    _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes)
+    from irljax.report import write_report
+
+    for o in [outs[0].parent] if args.report_parent else outs:
+        write_report(o)
+    print(f"results in {', '.join(str(o) for o in outs)}")
     return 0
 
 
@@ -307,9 +323,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_options(b)
     b.set_defaults(func=cmd_bench)
 
-    r = sub.add_parser("run", help="run or resume one suite (or one change of it)")
-    r.add_argument("suite", help="suite name (see `irljax list`)")
-    r.add_argument("--out", help="results folder (default results/<suite>)")
+    r = sub.add_parser(
+        "run", help="run or resume one suite (or one change of it), or several together"
+    )
+    r.add_argument(
+        "suite",
+        nargs="+",
+        help="suite name(s) (see `irljax list`); several run together, sharing programs "
+        "where they can (e.g. `irljax run nav-I nav-III`)",
+    )
+    r.add_argument(
+        "--out",
+        help="results folder (default results/<suite>); with several suites the root of "
+        "one folder per suite (default results)",
+    )
     r.add_argument(
         "--change", type=int, help="only this change index (same keys as in the full sweep)"
     )

@@ -99,8 +99,9 @@ def _target_eval_window(suite: Suite, method_overrides: dict | None = None) -> i
     below REUSE_NEGLIGIBLE (decay 0.8: 31 iterations; 0.5, locomotion: 10)."""
     vs = variants(suite, method_overrides)
     relax = max(math.ceil(v.values["relaxed_episodes"] / suite.batch_episodes) for v in vs)
-    reuse = max((reuse_window(v.values["reuse_prob"], v.values["reuse_decay"]) for v in vs),
-                default=0)
+    reuse = max(
+        (reuse_window(v.values["reuse_prob"], v.values["reuse_decay"]) for v in vs), default=0
+    )
     return int(min(suite.iterations, max(relax, reuse)))
 
 
@@ -284,6 +285,14 @@ class Plan:
     mesh: Any
     tag: str
     method_overrides: dict | None = None
+
+
+def pretrain_chunk(plan: Plan) -> int:
+    """Policies per pretraining call: the policies some run needs, at most the adaptation
+    chunk's batch, padded to a multiple of the device count."""
+    n = np.unique(plan.index["pc"]).size
+    n_dev = plan.mesh.devices.size
+    return min(plan.batch, int(math.ceil(n / n_dev) * n_dev))
 
 
 def plan_suite(

@@ -15,6 +15,9 @@ orbax-checkpoint as they finish, so a killed sweep resumes where it stopped.
 The pieces: :mod:`irljax.plan` (what runs), :mod:`irljax.sharding` (how it runs over
 devices, in chunks), :mod:`irljax.store` (what is written, and checked when resumed);
 this module strings them together as plan -> pretrain -> adapt -> summarise.
+:func:`run_suites` runs several suites, sharing the compiled programs of those that can
+(:mod:`irljax.fuse`: navigation Types I and III compile one pretraining and one
+adaptation program between them), each suite writing the files it writes alone.
 """
 
 from __future__ import annotations
@@ -24,12 +27,14 @@ import math
 import os
 import pathlib
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax
 import numpy as np
 
 from irljax import profiles as P
+from irljax.fuse import fuse_groups
 from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     RESULT_FIELDS,
     Plan,
@@ -42,6 +47,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     host_bytes_needed,
     method_table,
     plan_suite,
+    pretrain_chunk,
     pretrain_keys,
     pretrain_lengths,
     profile_change_params,
@@ -95,10 +101,46 @@ class SuiteResult:
     labels: list[tuple[str, str]]  # (profile, method) of each variant
 
 
-def _pretrain(plan: Plan, prev, progress: bool):
+class Programs(NamedTuple):
+    """The jitted functions a suite's runs go through, built by :func:`programs_for`.
+    Suites that share one (:func:`run_suites`) compile each program once: jit caches
+    the executable per function and argument shapes.
+
+    env: the env the programs step; a suite's env params are embedded into it first
+      (:meth:`envs.base.Environment.embed_params`; the suite's own env: unchanged).
+    pretrain, adapt: ``jit(shard_map(vmap(make_adapt(...))))`` of the pretraining and
+      the adaptation config. single: one adaptation run, jitted (the latency of
+      Table II / Fig. 6).
+    """
+
+    env: str
+    pretrain: Callable
+    adapt: Callable
+    single: Callable
+
+
+def _named(fn, name: str):
+    fn.__name__ = fn.__qualname__ = name  # what compile logs and jax.monitoring call it
+    return fn
+
+
+def programs_for(plan: Plan, env: str | None = None) -> Programs:
+    """The programs of ``plan``'s configs, stepping ``env`` (default: the suite's)."""
+    env = env or plan.cfg.env
+    cfg, pre_cfg = plan.cfg.replace(env=env), plan.pre_cfg.replace(env=env)
+    return Programs(
+        env,
+        sharded_vmap(_named(make_adapt(pre_cfg), "sweep_pretrain"), plan.mesh),
+        sharded_vmap(_named(make_adapt(cfg), "sweep_adapt"), plan.mesh),
+        jax.jit(_named(make_adapt(cfg), "single_run")),
+    )
+
+
+def _pretrain(plan: Plan, prev, progress: bool, fn=None):
     """Phase 1: one pretrained policy per (profile, change) that some run needs, one
-    program. Returns policies and curves for every row of :func:`profile_change_params`
-    (rows no run needs, e.g. other changes under ``--change``, stay zero)."""
+    program (``fn``: :attr:`Programs.pretrain`). Returns policies and curves for every
+    row of :func:`profile_change_params` (rows no run needs, e.g. other changes under
+    ``--change``, stay zero)."""
     suite, c = plan.suite, plan.suite.changes
     rows = len(suite.profiles) * c
     needed = np.unique(plan.index["pc"])
@@ -119,7 +161,7 @@ def _pretrain(plan: Plan, prev, progress: bool):
     n = needed.size
     dummy = init_policy_shapes(plan.cfg)
     keys = pretrain_keys(suite)
-    chunk = min(plan.batch, int(math.ceil(n / plan.mesh.devices.size) * plan.mesh.devices.size))
+    chunk = pretrain_chunk(plan)
     if progress:
         print(
             f"[{suite.name}] pretraining {n} policies ({len(suite.profiles)} profiles, up to "
@@ -136,7 +178,8 @@ def _pretrain(plan: Plan, prev, progress: bool):
             _take(plan.scratch, r // c),
         )
 
-    fn = sharded_vmap(make_adapt(plan.pre_cfg), plan.mesh)
+    if fn is None:
+        fn = sharded_vmap(make_adapt(plan.pre_cfg), plan.mesh)
     bar = _progress(math.ceil(n / chunk), f"{suite.name} pretrain", progress)
     outs, _, seconds = _chunked(fn, plan.mesh, n, chunk, args_for, bar=bar)
     bar.close()
@@ -155,8 +198,9 @@ def _pretrain(plan: Plan, prev, progress: bool):
     return theta, returns, seconds
 
 
-def _adapt(plan: Plan, new, theta_prev, progress: bool):
-    """Phase 2: every run (variant x change x seed) in chunks, each chunk checkpointed."""
+def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
+    """Phase 2: every run (variant x change x seed) in chunks, each chunk checkpointed
+    (``fn``: :attr:`Programs.adapt`)."""
     idx = plan.index
     n_runs = idx["method"].size
     keys = adapt_keys(plan.suite, idx["change"], idx["seed"])
@@ -179,7 +223,8 @@ def _adapt(plan: Plan, new, theta_prev, progress: bool):
                     "the folder is damaged or from another run"
                 )
 
-    fn = sharded_vmap(make_adapt(plan.cfg), plan.mesh)
+    if fn is None:
+        fn = sharded_vmap(make_adapt(plan.cfg), plan.mesh)
 
     def fn_select(*args):  # keep the recorded metrics; final policies stay on device
         _, met = fn(*args)
@@ -231,6 +276,103 @@ def run_suite(
       changes_subset: only these change indices (keys as in the full sweep).
       env_overrides: EnvParams fields set for every profile (e.g. {"released_reward": 1}).
     """
+    ready = _prepare(
+        suite,
+        out,
+        chunk_size,
+        method_overrides,
+        config_overrides,
+        changes_subset,
+        devices,
+        env_overrides,
+    )
+    return _execute(ready, programs_for(ready.plan), progress, measure_latency)
+
+
+def run_suites(
+    suites: list[Suite],
+    outs: list[str | os.PathLike],
+    fuse: bool = True,
+    chunk_size: int | None = None,
+    method_overrides: dict[str, float] | None = None,
+    config_overrides: dict[str, Any] | None = None,
+    changes_subset: list[int] | None = None,
+    progress: bool = True,
+    measure_latency: bool = True,
+    devices=None,
+    env_overrides: dict[str, float] | None = None,
+) -> list[SuiteResult]:
+    """Run (or resume) several suites, ``suites[i]`` into ``outs[i]`` (the options as in
+    :func:`run_suite`, for every suite). Suites whose programs agree in everything static
+    (:func:`irljax.fuse.fuse_groups`: e.g. navigation Types I and III) run through one
+    pretraining and one adaptation program, compiled once; the others (or all, with
+    ``fuse=False``) run their own, with a log line saying why. Every suite is planned
+    and checked (manifest, chunk size, env params) before anything compiles, and each
+    writes the same files as :func:`run_suite` would. Results in the order given."""
+    if len(suites) != len(outs):
+        raise ValueError(f"{len(suites)} suites but {len(outs)} output folders")
+    ready = [
+        _prepare(
+            s,
+            o,
+            chunk_size,
+            method_overrides,
+            config_overrides,
+            changes_subset,
+            devices,
+            env_overrides,
+        )
+        for s, o in zip(suites, outs, strict=True)
+    ]
+    groups = fuse_groups([r.plan for r in ready], fuse)
+    for g in groups:
+        for i in g.members:
+            ready[i] = ready[i].embedded(g.env)  # env errors here, before any compile
+    for g in groups:
+        if g.message and jax.process_index() == 0:
+            print(g.message, flush=True)
+    results: list[SuiteResult | None] = [None] * len(ready)
+    for g in groups:
+        programs = programs_for(ready[g.members[0]].plan, g.env)
+        for i in g.members:
+            results[i] = _execute(ready[i], programs, progress, measure_latency)
+    return results
+
+
+@dataclasses.dataclass
+class _Ready:
+    """A planned suite whose folder and env params were checked: what :func:`_execute`
+    runs. ``prev``/``new``: env params [profiles * changes] as the programs' env takes them."""
+
+    plan: Plan
+    prev: Any
+    new: Any
+    env: str
+
+    def embedded(self, env: str) -> _Ready:
+        """The same with its env params embedded into ``env``'s (checked there)."""
+        if env == self.env:
+            return self
+        target, source = make_env(env), make_env(self.env)
+        horizon = self.plan.cfg.horizon or source.horizon
+        prev, new = (target.embed_params(x, source, horizon) for x in (self.prev, self.new))
+        target.validate(prev, batch_dims=1)
+        target.validate(new, batch_dims=1)
+        return _Ready(self.plan, prev, new, env)
+
+
+def _prepare(
+    suite,
+    out,
+    chunk_size,
+    method_overrides,
+    config_overrides,
+    changes_subset,
+    devices,
+    env_overrides,
+) -> _Ready:
+    """Plan, check or write the manifest, build and validate the env params: everything
+    that can fail on bad input, before anything compiles."""
     if env_overrides:
         env_with_overrides(make_env(suite.env).default_params(), env_overrides)  # names
     plan = plan_suite(
@@ -240,31 +382,42 @@ def run_suite(
         plan.out, manifest_for(suite, plan.cfg, method_overrides, plan.chunk_size, env_overrides)
     )
     require_chunk_size(plan.out, manifest, plan.chunk_size)
+    prev, new = profile_change_params(suite, env_overrides)
+    env = make_env(suite.env)
+    env.validate(prev, batch_dims=1)  # clear errors before anything is compiled
+    env.validate(new, batch_dims=1)
+    return _Ready(plan, prev, new, suite.env)
+
+
+def _execute(ready: _Ready, programs: Programs, progress: bool, measure_latency: bool):
+    """Pretrain, adapt, summarise and write one planned suite through ``programs``."""
+    plan = ready.plan
+    if programs.env != ready.env:
+        ready = ready.embedded(programs.env)
     t_start = time.time()
     with _lock(plan.out):
-        prev, new = profile_change_params(suite, env_overrides)
-        env = make_env(suite.env)
-        env.validate(prev, batch_dims=1)  # clear errors before anything is compiled
-        env.validate(new, batch_dims=1)
-        theta_prev, pre_returns, pre_seconds = _pretrain(plan, prev, progress)
-        gathered, computed, seconds = _adapt(plan, new, theta_prev, progress)
+        theta_prev, pre_returns, pre_seconds = _pretrain(
+            plan, ready.prev, progress, programs.pretrain
+        )
+        gathered, computed, seconds = _adapt(plan, ready.new, theta_prev, progress, programs.adapt)
         summary = _summarise(
             plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
         )
         if measure_latency:
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(
-                make_adapt(plan.cfg), new, theta_prev, plan
+                programs.single, ready.new, theta_prev, plan
             )
         _write_outputs(plan, gathered, summary)
     if progress:
         print(
-            f"[{suite.name}] {plan.index['method'].size} runs, wall {summary['wall_seconds']:.1f}s, "
+            f"[{plan.suite.name}] {plan.index['method'].size} runs, wall "
+            f"{summary['wall_seconds']:.1f}s, "
             f"{summary['env_steps_per_second'] or 0:.3g} env-steps/s, "
             f"{summary['diverged_runs']} diverged",
             flush=True,
         )
     return SuiteResult(
-        suite,
+        plan.suite,
         plan.out,
         gathered["avg_return"],
         gathered["behaviour"],
@@ -336,8 +489,10 @@ def _write_outputs(plan, gathered, summary) -> None:
 
 def measure_seconds_per_iteration(adapt, new, theta_prev, plan, repeats: int = 1):
     """Wall seconds per iteration of ONE run (variant 0, change 0) as a separate jitted call:
-    the cost an experimenter pays per run without vmap (used for Table II and Fig. 6)."""
-    one = jax.jit(adapt)
+    the cost an experimenter pays per run without vmap (used for Table II and Fig. 6).
+    ``adapt``: :func:`~irljax.train.make_adapt`'s function, or one jitted already
+    (:attr:`Programs.single`, compiled once for suites that share it)."""
+    one = adapt if hasattr(adapt, "lower") else jax.jit(adapt)
     key = adapt_keys(plan.suite, np.zeros(1, int), np.zeros(1, int))[0]
     args = (
         key,
