@@ -287,6 +287,14 @@ class Plan:
     method_overrides: dict | None = None
 
 
+def pretrain_chunk(plan: Plan) -> int:
+    """Policies per pretraining call: the policies some run needs, at most the adaptation
+    chunk's batch, padded to a multiple of the device count."""
+    n = np.unique(plan.index["pc"]).size
+    n_dev = plan.mesh.devices.size
+    return min(plan.batch, int(math.ceil(n / n_dev) * n_dev))
+
+
 def plan_suite(
     suite, out, chunk_size, method_overrides, config_overrides, changes_subset, devices
 ) -> Plan:
