@@ -266,7 +266,8 @@ def run_suite(
     devices=None,
     env_overrides: dict[str, float] | None = None,
 ) -> SuiteResult:
-    """Run (or resume) one suite into ``out``: plan -> pretrain -> adapt -> summarise.
+    """Run (or resume) one suite into ``out``: plan -> pretrain -> adapt -> summarise
+    (:func:`run_suites` of this one suite: its own programs, no ``[fuse]`` line).
 
     Args:
       suite: what to run (profiles x methods x changes x seeds). out: its results folder.
@@ -276,17 +277,18 @@ def run_suite(
       changes_subset: only these change indices (keys as in the full sweep).
       env_overrides: EnvParams fields set for every profile (e.g. {"released_reward": 1}).
     """
-    ready = _prepare(
-        suite,
-        out,
-        chunk_size,
-        method_overrides,
-        config_overrides,
-        changes_subset,
-        devices,
-        env_overrides,
-    )
-    return _execute(ready, programs_for(ready.plan), progress, measure_latency)
+    return run_suites(
+        [suite],
+        [out],
+        chunk_size=chunk_size,
+        method_overrides=method_overrides,
+        config_overrides=config_overrides,
+        changes_subset=changes_subset,
+        progress=progress,
+        measure_latency=measure_latency,
+        devices=devices,
+        env_overrides=env_overrides,
+    )[0]
 
 
 def run_suites(

@@ -19,12 +19,13 @@ import envs
 from envs.base import EnvParamsError
 from envs.point import INACTIVE_CENTRE, pad_puddles
 from irljax import sweep
-from irljax.fuse import fuse_groups
+from irljax.fuse import Group, fuse_groups
 from irljax.plan import plan_suite
 from irljax.rollout import rollout
 from irljax.suites import get_suite
 from irljax.sweep import load_tree, run_suite, run_suites
 
+NAV = ("nav-I", "nav-III")  # the suites that fuse
 SMALL = dict(
     changes=2,
     seeds=1,
@@ -65,10 +66,6 @@ class Compiles:
 
     def __exit__(self, *exc):
         monitoring.unregister_event_duration_listener(self._hear)
-
-
-def _suites(**kw):
-    return [get_suite(n, **{**SMALL, **kw}) for n in ("nav-I", "nav-III")]
 
 
 # -- the env: a Type I world in Type III's program ------------------------------
@@ -136,8 +133,10 @@ def test_different_target_windows_do_not_fuse(tmp_path):
     assert "adaptation target_eval_iterations 1 vs 2" in groups[0].message
 
 
-def test_incompatible_pair_falls_back_before_anything_compiles(tmp_path, capsys, monkeypatch):
-    a, b = get_suite("nav-I", **SMALL), get_suite("nav-III", **{**SMALL, "iterations": 2})
+def test_incompatible_pair_falls_back_before_anything_compiles(
+    tmp_path, capsys, monkeypatch, small_suite
+):
+    a, b = small_suite("nav-I"), small_suite("nav-III", iterations=2)
     used = []
     # stop short of running: record which programs each suite would run through
     monkeypatch.setattr(sweep, "_execute", lambda ready, programs, *a: used.append(programs))
@@ -151,14 +150,38 @@ def test_incompatible_pair_falls_back_before_anything_compiles(tmp_path, capsys,
     assert not c.order  # planned, checked and grouped without compiling a program
 
 
+def test_a_single_suite_runs_its_own_programs_without_a_message(
+    tmp_path, capsys, monkeypatch, small_suite
+):
+    plan = plan_suite(get_suite("nav-I"), tmp_path / "p", None, None, {}, None, None)
+    for fuse in (True, False):
+        assert fuse_groups([plan], fuse) == [Group((0,), "nav-I", "")]
+    used = []
+
+    def execute(ready, programs, progress, measure_latency):
+        used.append((ready, programs, progress, measure_latency))
+        return "result"
+
+    # run_suite is run_suites of one suite: stop short of running, as above
+    monkeypatch.setattr(sweep, "_execute", execute)
+    with Compiles() as c:
+        res = run_suite(small_suite("nav-I"), tmp_path / "a", config_overrides=CONFIG)
+    assert res == "result"
+    assert "[fuse]" not in capsys.readouterr().out
+    ((ready, programs, progress, measure_latency),) = used
+    assert programs.env == ready.env == "nav-I" and progress and measure_latency
+    assert ready.plan.cfg.horizon == 5 and (tmp_path / "a" / "manifest.json").exists()
+    assert not c.order
+
+
 # -- the fused run against separate runs ------------------------------------------
 @pytest.fixture(scope="module")
-def fused_and_separate(tmp_path_factory):
+def fused_and_separate(tmp_path_factory, small_suite):
     from irljax.cli import main
 
     root = tmp_path_factory.mktemp("fuse")
     with Compiles() as sep:
-        for s in _suites():
+        for s in map(small_suite, NAV):
             run_suite(
                 s,
                 root / "separate" / s.name,
@@ -215,7 +238,7 @@ def test_fused_run_compiles_each_program_once(fused_and_separate):
     assert fused == {"jit(sweep_pretrain)": 1, "jit(sweep_adapt)": 1}
 
 
-def test_resumed_fused_run_gives_identical_files(fused_and_separate, tmp_path):
+def test_resumed_fused_run_gives_identical_files(fused_and_separate, tmp_path, small_suite):
     root, _, _ = fused_and_separate
     outs = [tmp_path / "nav-I", tmp_path / "nav-III"]
     for o in outs:
@@ -229,20 +252,20 @@ def test_resumed_fused_run_gives_identical_files(fused_and_separate, tmp_path):
     kept = outs[1] / "chunks" / "chunk_00000"
     stamp = {p: p.stat().st_mtime_ns for p in kept.rglob("*") if p.is_file()}
     run_suites(
-        _suites(), outs, chunk_size=CHUNK, config_overrides=CONFIG, progress=False,
-        measure_latency=False,
+        [small_suite(n) for n in NAV], outs, chunk_size=CHUNK, config_overrides=CONFIG,
+        progress=False, measure_latency=False,
     )  # fmt: skip
     assert stamp == {p: p.stat().st_mtime_ns for p in kept.rglob("*") if p.is_file()}
     for o in outs:
         _same_folder(root / "fused" / o.name, o)
 
 
-def test_a_fused_folder_resumes_as_a_separate_run(fused_and_separate, tmp_path):
+def test_a_fused_folder_resumes_as_a_separate_run(fused_and_separate, tmp_path, small_suite):
     root, _, _ = fused_and_separate
     out = tmp_path / "nav-I"
     shutil.copytree(root / "fused" / "nav-I", out)
     shutil.rmtree(out / "chunks" / "chunk_00001")
     run_suite(
-        _suites()[0], out, config_overrides=CONFIG, progress=False, measure_latency=False
+        small_suite("nav-I"), out, config_overrides=CONFIG, progress=False, measure_latency=False
     )  # the chunk size comes from the manifest
     _same_folder(root / "separate" / "nav-I", out)

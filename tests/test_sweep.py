@@ -13,7 +13,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from irljax.suites import get_suite
 from irljax.sweep import CheckpointError, run_suite
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -37,9 +36,9 @@ def _env():
 
 
 @pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
+def small_run(tmp_path_factory, small_suite):
     out = tmp_path_factory.mktemp("sweep") / "nav-I"
-    suite = get_suite("nav-I", **SMALL)
+    suite = small_suite("nav-I")
     res = run_suite(suite, out, chunk_size=4, progress=False, measure_latency=False)
     return suite, out, res
 
@@ -66,17 +65,17 @@ def test_resume_recomputes_nothing(small_run):
     assert stamp == {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
 
 
-def test_incompatible_folder_is_an_error_and_untouched(small_run):
+def test_incompatible_folder_is_an_error_and_untouched(small_run, small_suite):
     suite, out, _ = small_run
     before = (out / "manifest.json").read_text()
-    other = get_suite("nav-I", **{**SMALL, "iterations": 7})
+    other = small_suite("nav-I", iterations=7)
     with pytest.raises(CheckpointError, match="different run"):
         run_suite(other, out, progress=False, measure_latency=False)
     assert (out / "manifest.json").read_text() == before
 
 
-def test_corrupt_chunk_is_a_clear_error(tmp_path):
-    suite = get_suite("nav-I", **{**SMALL, "changes": 1, "seeds": 1, "methods": ("pretrained",)})
+def test_corrupt_chunk_is_a_clear_error(tmp_path, small_suite):
+    suite = small_suite("nav-I", changes=1, seeds=1, methods=("pretrained",))
     out = tmp_path / "s"
     run_suite(suite, out, chunk_size=1, progress=False, measure_latency=False)
     files = [p for p in (out / "chunks" / "chunk_00000").rglob("*") if p.is_file()]
@@ -215,10 +214,10 @@ def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys)
     assert not out.exists()
 
 
-def test_pretraining_keeps_only_learner_overrides():
+def test_pretraining_keeps_only_learner_overrides(small_suite):
     from irljax.sweep import method_table
 
-    suite = get_suite("nav-I", **SMALL)
+    suite = small_suite("nav-I")
     methods, scratch = method_table(
         suite, {"relaxed_episodes": 50.0, "lr": 0.02, "reuse_prob": 1.0}
     )
