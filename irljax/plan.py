@@ -58,6 +58,10 @@ def train_config(
         # rollouts).
         window = 0 if pretrain else _target_eval_window(suite, method_overrides)
         cfg = cfg.replace(target_eval_iterations=window)
+    if pretrain and "on_policy" not in config_overrides:
+        # ``scratch`` only (method_table): the program without relaxation, reuse and
+        # weighting, the same numbers
+        cfg = cfg.replace(on_policy=True)
     return cfg.replace(**config_overrides) if config_overrides else cfg
 
 
@@ -130,19 +134,30 @@ def method_table(suite: Suite, method_overrides: dict[str, float] | None = None)
     learner_ov = {k: v for k, v in ov.items() if k in M.LEARNER_FIELDS}
     lengths = pretrain_lengths(suite)
     scratch = [
-        M.from_values(
-            P.method_values(
-                P.get_profile(p, suite.suite_kind),
-                suite.name,
-                "scratch",
-                suite.suite_kind,
-                **learner_ov,
-                active_iterations=float(lengths[p]),
-            )
+        P.method_values(
+            P.get_profile(p, suite.suite_kind),
+            suite.name,
+            "scratch",
+            suite.suite_kind,
+            **learner_ov,
+            active_iterations=float(lengths[p]),
         )
         for p in suite.profiles
     ]
-    return M.stack_methods(ms), M.stack_methods(scratch)
+    for p, v in zip(suite.profiles, scratch, strict=True):
+        require_on_policy(v, f"{suite.name} {p} pretraining")
+    return M.stack_methods(ms), M.stack_methods([M.from_values(v) for v in scratch])
+
+
+def require_on_policy(values: dict, what: str) -> None:
+    """The pretraining program is built for on-policy methods from a fresh init
+    (``TrainConfig.on_policy``): a clear error for anything else."""
+    need = dict(init_from_pretrained=0.0, relaxed_episodes=0.0, reuse_prob=0.0)
+    bad = {k: values[k] for k, v in need.items() if float(values[k]) != v}
+    if int(values["weight_kind"]) != M.WEIGHT_NONE:
+        bad["weight_kind"] = values["weight_kind"]
+    if bad:
+        raise ValueError(f"{what} must be on-policy from a fresh init; got {bad}")
 
 
 def env_with_overrides(params, overrides: dict):

@@ -58,6 +58,13 @@ class TrainConfig:
         current policy once more so that the score is the target policy's return;
         later iterations score the batch (cheaper where no method can relax or reuse
         any more: PRPG's reuse probability decays geometrically).
+      on_policy: every method the program runs samples the policy it updates from a
+        fresh init (pretraining's ``scratch``: ``init_from_pretrained`` 0, no
+        relaxation, no reuse, no episode weighting). The program then leaves out the
+        relaxed network, the behaviour choice, the importance ratios and the other
+        learning signals (the same numbers as without it for such methods, a program
+        about a third smaller to compile); other methods would run as if they were
+        ``scratch``. :func:`irljax.plan.train_config` sets it for pretraining.
     """
 
     env: str = "nav-I"
@@ -69,6 +76,7 @@ class TrainConfig:
     cg_iters: int = 10
     ls_steps: int = 10
     target_eval_iterations: int | None = None
+    on_policy: bool = False
 
     def __post_init__(self):
         if self.learner not in LEARNERS:
@@ -89,6 +97,8 @@ class TrainConfig:
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
         ):
             raise ValueError(f"hidden must be positive integers, got {self.hidden!r}")
+        if not isinstance(self.on_policy, bool):
+            raise ValueError(f"on_policy must be True or False, got {self.on_policy!r}")
         make_env(self.env)  # unknown env -> clear error listing the valid ones
         object.__setattr__(self, "hidden", tuple(self.hidden))
 
@@ -228,6 +238,23 @@ def batch_signal(
     return Signal(mean_old, log_std_old, logp_old, ratio, coef, weights)
 
 
+def on_policy_signal(net, params, batch: Batch, u, method: M.MethodParams) -> Signal:
+    """:func:`batch_signal` of a batch the current ``params`` sampled, for a method
+    without episode weighting (``TrainConfig.on_policy``): the importance ratios are
+    exactly 1 (what :func:`irljax.methods.importance_ratio` returns for an on-policy
+    batch), so neither the behaviour's densities nor the ratio kinds are computed."""
+    mean_old, log_std_old = distribution(net, params, batch.obs, method.tanh_mean)
+    logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
+    ratio = jnp.ones_like(logp_old)
+    # the generic signal of ratios 1 (a hand-simplified one changes XLA's fusion of the
+    # gradient and the last bits)
+    coef, weights = M.learning_signal(
+        batch.rewards, batch.mask, ratio, u, jnp.exp(log_std_old).mean(), method
+    )
+    coef = coef / M.loss_normaliser(batch.mask, method)
+    return Signal(mean_old, log_std_old, logp_old, ratio, coef, weights)
+
+
 def batch_objective(net, batch: Batch, sig: Signal, method: M.MethodParams) -> Objective:
     """The learner's objective: the surrogate ``sum c_t A_t pi(a_t|s_t) / pi_old`` (its
     gradient at the current params is ``sum coef * grad log pi``, eqs. 11, 13) and the
@@ -294,7 +321,12 @@ def make_loop(config: TrainConfig) -> Loop:
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):
         key, k_eval, k_beh, k_roll = jax.random.split(ls.key, 4)
-        beh = behaviour_of(k_beh, ls, pretrained, method, m)
+        if config.on_policy:
+            beh = M.Behaviour(
+                code=jnp.int32(CURRENT), net=ls.params, uniform_episodes=jnp.zeros(m, bool)
+            )
+        else:
+            beh = behaviour_of(k_beh, ls, pretrained, method, m)
         batch = sample(k_roll, env_params, beh.net, beh.uniform_episodes, method)
         batch_return = batch.rewards.sum(-1).mean()
         score = target_return(
@@ -305,7 +337,10 @@ def make_loop(config: TrainConfig) -> Loop:
             batch_return,
             lambda: sample(k_eval, env_params, ls.params, False, method),
         )
-        sig = batch_signal(net, env, ls.params, beh, batch, ls.u, method)
+        if config.on_policy:
+            sig = on_policy_signal(net, ls.params, batch, ls.u, method)
+        else:
+            sig = batch_signal(net, env, ls.params, beh, batch, ls.u, method)
         objective = batch_objective(net, batch, sig, method)
         params, opt_state, info = learner.step(ls.params, ls.opt_state, objective, method)
         params, opt_state = keep_unless(
@@ -338,11 +373,22 @@ def make_loop(config: TrainConfig) -> Loop:
 
     def init(key: jax.Array, pretrained, method: M.MethodParams) -> LoopState:
         k_init, k_relax, k_loop = jax.random.split(key, 3)
-        fresh = init_params(net, k_init, env.obs_size, method.xavier_init, method.init_log_std)
-        params = jax.tree.map(
-            lambda pre, fr: jnp.where(method.init_from_pretrained > 0.5, pre, fr), pretrained, fresh
-        )
-        relaxed = init_params(net, k_relax, env.obs_size, method.xavier_init, method.init_log_std)
+
+        def fresh_init(k):
+            return init_params(net, k, env.obs_size, method.xavier_init, method.init_log_std)
+
+        if config.on_policy:  # a fresh policy, never relaxed
+            params = relaxed = fresh_init(k_init)
+        else:
+            # the fresh and the relaxed network in one (vmapped) initialisation: the same
+            # numbers as two calls, half the program (init is a large part of it)
+            both = jax.vmap(fresh_init)(jnp.stack([k_init, k_relax]))
+            fresh, relaxed = (jax.tree.map(lambda x, i=i: x[i], both) for i in (0, 1))
+            params = jax.tree.map(
+                lambda pre, fr: jnp.where(method.init_from_pretrained > 0.5, pre, fr),
+                pretrained,
+                fresh,
+            )
         ls = LoopState(
             params=params,
             opt_state=learner.init(params),
