@@ -380,15 +380,16 @@ def make_loop(config: TrainConfig) -> Loop:
         if config.on_policy:  # a fresh policy, never relaxed
             params = relaxed = fresh_init(k_init)
         else:
-            # the fresh and the relaxed network in one (vmapped) initialisation: the same
-            # numbers as two calls, half the program (init is a large part of it)
-            both = jax.vmap(fresh_init)(jnp.stack([k_init, k_relax]))
-            fresh, relaxed = (jax.tree.map(lambda x, i=i: x[i], both) for i in (0, 1))
+            # two calls, not one vmapped over both keys: the same numbers and 80 fewer
+            # kernels, but kernels of a higher rank, measured slower to compile on CPU
+            # (benchmarks/results/speed/compile-cpu.md)
+            fresh = fresh_init(k_init)
             params = jax.tree.map(
                 lambda pre, fr: jnp.where(method.init_from_pretrained > 0.5, pre, fr),
                 pretrained,
                 fresh,
             )
+            relaxed = fresh_init(k_relax)
         ls = LoopState(
             params=params,
             opt_state=learner.init(params),

@@ -51,6 +51,36 @@ def test_pretraining_skips_the_second_rollout_with_the_same_numbers():
     np.testing.assert_array_equal(outs[0][1], outs[None][1])
 
 
+def test_on_policy_pretraining_program_has_the_same_numbers():
+    # the pretraining program leaves out the behaviour choice, the ratios and the relaxed
+    # network (TrainConfig.on_policy); for scratch methods nothing changes, bit for bit
+    suite = _suite(profiles=("paper", "public-code", "modern"))
+    cfg = train_config(suite, pretrain=True, **SMALL)
+    assert cfg.on_policy and not train_config(suite, **SMALL).on_policy
+    _, scratch = method_table(suite)
+    import envs
+
+    prev, _ = envs.make("nav-I").sample_change(jax.random.key(3))
+    outs = {}
+    for on in (True, False):
+        fn = jax.jit(jax.vmap(make_pretrain(cfg.replace(on_policy=on)), in_axes=(None, None, 0)))
+        params, met = fn(jax.random.key(1), prev, scratch)
+        outs[on] = jax.tree.leaves(params) + [met.avg_return, met.grad_norm, met.ess]
+    for a, b in zip(outs[True], outs[False], strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_require_on_policy_names_what_is_not():
+    import pytest
+
+    from irljax.methods import method_values
+    from irljax.plan import require_on_policy
+
+    require_on_policy(method_values("scratch"), "x")
+    with pytest.raises(ValueError, match="relaxed_episodes"):
+        require_on_policy(method_values("proposed"), "nav-I paper pretraining")
+
+
 def test_summary_profile_lr_follows_a_method_override(tmp_path):
     suite = _suite(profiles=("paper",))
     run_suite(
