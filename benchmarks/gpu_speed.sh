@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# Issue 13's targets measured side by side in ONE call on one GPU machine (at most 10 min):
+#
+#   OUT=/some/dir [DEADLINE=540] [PASSES="..."] bash benchmarks/gpu_speed.sh
+#
+# Each pass is `irljax bench` (every navigation table: Types I, II, III; nav-I and nav-III
+# fused) at the paper's scale into a fresh folder, timed as a whole (the `wall` column:
+# process start, jax import, compiles, pretraining, chunks, report), with its own
+# compilation cache state:
+#   one-cold     --profiles public-code, empty cache          (target <= 30 s)
+#   one-warm     the same, the cache one-cold filled           (target <= 10 s)
+#   four-cold    all four profiles, empty cache                (target <= 60 s)
+#   four-warm    the same, the cache four-cold filled
+#   one-cold-tf  one-cold with JAX_THREEFRY_GPU_KERNEL_LOWERING=1 (one GPU kernel per
+#                threefry call instead of the inlined hash: the largest compile lever
+#                found on CPU, benchmarks/results/speed/compile-cpu.md; same bits)
+# PASSES picks and orders them (default: the five, in that order); a pass starts only
+# with at least MIN_START (60) s left and is cut at the deadline. After every pass the
+# per-suite rows (summary.json: wall, pretraining, adaptation compute) and the pass's own
+# wall are appended to $OUT/passes.csv, and the small files (tables.md, summary.json,
+# manifest.json of every suite) are packed into $OUT/speed.tar.gz.
+# BENCH_ARGS: more `irljax bench` options (a CPU dry run: "--changes 1 --seeds 1
+# --iterations 2 --pretrain-iterations 2 --methods random,proposed --lr-grid none").
+# PY: the interpreter (default python3).
+set -u
+T0=$(date +%s)
+OUT=${OUT:-results/gpu-speed}
+DEADLINE=${DEADLINE:-540}
+PASSES=${PASSES:-one-cold one-warm four-cold four-warm one-cold-tf}
+PY=${PY:-python3}
+BENCH_ARGS=${BENCH_ARGS:-}
+export PYTHONUNBUFFERED=1
+export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
+OUT=$(mkdir -p "$OUT" && cd "$OUT" && pwd)
+W=${WORK:-$(mktemp -d)}
+mkdir -p "$W"
+LOG=$OUT/log.txt
+CSV=$OUT/passes.csv
+left() { echo $((DEADLINE - ($(date +%s) - T0))); }
+$PY -c "import jax; print('jax', jax.__version__, jax.devices())" 2>&1 | tee -a "$LOG"
+nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | tee -a "$LOG"
+[ -f "$CSV" ] || echo "pass,suite,runs,suite_wall_s,pretrain_s,adapt_compute_s,pass_wall_s,rc" >"$CSV"
+
+for p in $PASSES; do
+  case $p in
+    one-*) prof="--profiles public-code" ;;
+    four-*) prof="" ;;
+    *) echo "unknown pass $p" | tee -a "$LOG"; continue ;;
+  esac
+  case $p in
+    *-cold) cache=$W/cache-$p ;;
+    one-warm) cache=$W/cache-one-cold ;;
+    four-warm) cache=$W/cache-four-cold ;;
+    one-cold-tf) cache=$W/cache-$p ;;
+  esac
+  tf=0
+  [ "$p" = one-cold-tf ] && tf=1
+  l=$(left)
+  if [ "$l" -lt "${MIN_START:-60}" ]; then
+    echo "[$p] not started: ${l}s left" | tee -a "$LOG"
+    continue
+  fi
+  echo "[$p] $(date -u +%FT%TZ) cache $(basename "$cache") threefry-kernel $tf cap ${l}s" | tee -a "$LOG"
+  s=$(date +%s)
+  # shellcheck disable=SC2086
+  IRLJAX_CACHE_DIR=$cache JAX_THREEFRY_GPU_KERNEL_LOWERING=$tf timeout "$l" \
+    $PY -m irljax bench $prof --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
+  rc=$?
+  wall=$(($(date +%s) - s))
+  tail -2 "$W/$p.log" | tee -a "$LOG"
+  echo "[$p] rc=$rc wall ${wall}s" | tee -a "$LOG"
+  $PY - "$W/$p" "$p" "$wall" "$rc" >>"$CSV" <<'EOF'
+import json, pathlib, sys
+root, name, wall, rc = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
+rows = 0
+for f in sorted(root.glob("*/summary.json")):
+    s = json.loads(f.read_text())
+    print(f"{name},{s['suite']},{s['runs']},{s['wall_seconds']:.1f},"
+          f"{s['pretrain_seconds_this_session']:.1f},{s['compute_seconds_this_session']:.1f},"
+          f"{wall},{rc}")
+    rows += 1
+if not rows:
+    print(f"{name},,,,,,{wall},{rc}")
+EOF
+  (cd "$W" && tar -czf "$OUT/speed.tar.gz" --exclude='chunks*' --exclude='pretrain*' \
+    --exclude='.lock' --exclude='runs.*' --exclude='cache-*' ./*.log \
+    $(for d in $PASSES; do [ -d "$d" ] && echo "$d"; done))
+done
+cat "$CSV" | tee -a "$LOG"
+echo "total $(($(date +%s) - T0))s" | tee -a "$LOG"
