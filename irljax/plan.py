@@ -58,6 +58,13 @@ def train_config(
         # rollouts).
         window = 0 if pretrain else _target_eval_window(suite, method_overrides)
         cfg = cfg.replace(target_eval_iterations=window)
+    if not pretrain and config_overrides.get("on_policy"):
+        # the adaptation program runs relaxation, reuse and weighting: on_policy would
+        # silently run every method as ``scratch``
+        raise ValueError(
+            "on_policy=True is for the pretraining program only (it runs every method as "
+            "'scratch'); the adaptation program needs on_policy=False"
+        )
     if pretrain and "on_policy" not in config_overrides:
         # ``scratch`` only (method_table): the program without relaxation, reuse and
         # weighting, the same numbers

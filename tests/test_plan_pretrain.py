@@ -81,6 +81,16 @@ def test_require_on_policy_names_what_is_not():
         require_on_policy(method_values("proposed"), "nav-I paper pretraining")
 
 
+def test_on_policy_is_refused_for_the_adaptation_program():
+    # it would run every adaptation method as scratch without a word
+    import pytest
+
+    suite = _suite(profiles=("paper",))
+    with pytest.raises(ValueError, match="pretraining program only"):
+        train_config(suite, **SMALL, on_policy=True)
+    assert not train_config(suite, pretrain=True, **SMALL, on_policy=False).on_policy
+
+
 def test_summary_profile_lr_follows_a_method_override(tmp_path):
     suite = _suite(profiles=("paper",))
     run_suite(
