@@ -28,7 +28,8 @@
 # MIN_START (default 30): a suite starts only with at least that many seconds left before
 # the deadline (a suite cut mid-chunk loses that chunk; set it to a suite's expected time).
 # RAW=1 (default): with the time left at the end, raw MJX stepping at RAW_BATCH (9000,
-# the sweep's runs x m) for RAW_ENVS, written to raw.json and the log.
+# the sweep's runs x m) for RAW_ENVS, written to raw.json and the log, and the training /
+# raw ratio of every finished suite (benchmarks/mujoco_ratio.py) to ratio.md.
 # SKIP_INSTALL=1: use the installed mujoco/mjx/brax (a CPU dry run); PY: the interpreter.
 set -u
 T0=$(date +%s)
@@ -91,6 +92,7 @@ pack() {
     --exclude='runs.parquet')
   local extra=""
   [ -f "$R/throughput.json" ] && extra=throughput.json
+  [ -f "$R/ratio.md" ] && extra="$extra ratio.md"
   (cd "$R" && tar -czf "$OUT/mujoco.tar.gz.tmp" "${ex[@]}" $done_list compact report $extra)
   if [ "$(stat -c %s "$OUT/mujoco.tar.gz.tmp")" -gt $(( 15 << 20 )) ]; then
     echo "pack: over 15 MiB, leaving the run tables out" | tee -a "$LOG"
@@ -170,6 +172,9 @@ if [ "${RAW:-1}" = 1 ] && [ "$raw_cap" -ge 30 ]; then
     --repeats 2 --envs "${RAW_ENVS:-reacher-I,hopper,halfcheetah,swimmer}" \
     --out "$R/raw.json" 2>&1 | tee -a "$LOG"
   cp "$R/raw.json" "$OUT/raw.json" 2>/dev/null
+  # training / raw per finished suite (counts the target-evaluation rollouts)
+  [ -f "$R/raw.json" ] && $PY benchmarks/mujoco_ratio.py "$M" "$R/raw.json" \
+    --out "$R/ratio.md" 2>&1 | tee -a "$LOG"
   packed=0
 fi
 [ "${packed:-0}" = 1 ] || pack

@@ -1,0 +1,64 @@
+"""benchmarks/mujoco_ratio.py: the training / raw ratio counts the target-evaluation
+rollouts and falls back to a Reacher type's raw row."""
+
+import json
+import pathlib
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import mujoco_ratio  # noqa: E402
+
+
+def _suite(folder: pathlib.Path, name, env, rate, iterations, window, runs=180, chunk=180):
+    folder.mkdir(parents=True)
+    (folder / "summary.json").write_text(
+        json.dumps(
+            {
+                "suite": name,
+                "runs": runs,
+                "chunk_size": chunk,
+                "env_steps_per_second": rate,
+                "device_kind": "NVIDIA H100",
+            }
+        )
+    )
+    cfg = {
+        "env": env,
+        "iterations": iterations,
+        "batch_episodes": 50,
+        "target_eval_iterations": window,
+    }
+    (folder / "manifest.json").write_text(json.dumps({"config": cfg}))
+
+
+def test_ratio_counts_the_target_rollouts_and_uses_the_family_row(tmp_path):
+    _suite(tmp_path / "hopper", "hopper", "hopper", 1.0e6, 100, 10)
+    _suite(tmp_path / "reacher-II", "reacher-II", "reacher-II", 2.0e6, 500, 31, chunk=90)
+    _suite(tmp_path / "swimmer", "swimmer", "swimmer", 1.0e6, 100, None)
+    (tmp_path / "unfinished").mkdir()  # no summary: skipped
+    raw = {
+        "device": "gpu:NVIDIA H100",
+        "batch": 9000,
+        "horizon": 100,
+        "results": [
+            {"env": "hopper", "env_steps_per_s": 2.2e6},
+            {"env": "reacher-I", "env_steps_per_s": 4.0e6},
+        ],
+    }
+    by = {r["suite"]: r for r in mujoco_ratio.rows(tmp_path, raw)}
+    assert set(by) == {"hopper", "reacher-II", "swimmer"}
+    assert abs(by["hopper"]["sampled_env_steps_per_s"] - 1.1e6) < 1e-3
+    assert abs(by["hopper"]["ratio"] - 0.5) < 1e-9
+    assert by["reacher-II"]["raw_env"] == "reacher-I"
+    assert abs(by["reacher-II"]["ratio"] - 2.0e6 * 531 / 500 / 4.0e6) < 1e-9
+    assert by["reacher-II"]["batch_envs"] == 90 * 50
+    # no window recorded: every iteration scored the target policy again (E = J)
+    assert by["swimmer"]["target_eval_iterations"] == 100
+    assert by["swimmer"]["ratio"] is None and by["swimmer"]["raw_env"] is None
+    text = mujoco_ratio.markdown(list(by.values()), raw)
+    assert (
+        "| hopper | NVIDIA H100 | 180 | 9000 | 100 + 10 | 1.1e+06 | 2.2e+06 (hopper) | 0.50 |"
+        in text
+    )
