@@ -68,6 +68,7 @@ for a in ${RESUME:-}; do
   echo "resume: unpacking $a" | tee -a "$LOG"
   tar -xzf "$a" -C "$R" || echo "resume: cannot unpack $a" | tee -a "$LOG"
 done
+rm -f "$R/raw.json" "$R/ratio.md"  # measured by this call's raw step or not at all
 for f in "$M"/*/runs.csv.gz; do  # finished suites of earlier calls: for compact/report
   [ -f "$f" ] && [ ! -f "${f%.gz}" ] && gunzip -k "$f"
 done

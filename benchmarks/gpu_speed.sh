@@ -30,6 +30,8 @@ PASSES=${PASSES:-one-cold one-warm four-cold four-warm one-cold-tf}
 PY=${PY:-python3}
 BENCH_ARGS=${BENCH_ARGS:-}
 export PYTHONUNBUFFERED=1
+# the passes set their own cache folder (IRLJAX_CACHE_DIR), which these would override
+unset JAX_COMPILATION_CACHE_DIR IRLJAX_NO_CACHE
 export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
 OUT=$(mkdir -p "$OUT" && cd "$OUT" && pwd)
 W=${WORK:-$(mktemp -d)}
@@ -52,7 +54,13 @@ for p in $PASSES; do
     one-warm) cache=$W/cache-one-cold ;;
     four-warm) cache=$W/cache-four-cold ;;
     one-cold-tf) cache=$W/cache-$p ;;
+    *) echo "unknown pass $p" | tee -a "$LOG"; continue ;;
   esac
+  case $p in
+    *-cold | *-cold-tf) rm -rf "$cache" ;;  # cold means an empty cache, also on a warm machine
+    *) [ -d "$cache" ] || echo "[$p] warning: $(basename "$cache") is empty (run its cold pass first)" | tee -a "$LOG" ;;
+  esac
+  rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0
   [ "$p" = one-cold-tf ] && tf=1
   l=$(left)

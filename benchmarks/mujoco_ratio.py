@@ -8,7 +8,7 @@ A suite's ``env_steps_per_second`` counts J adaptation iterations x m episodes x
 per run; the loop also samples the target policy once more in its first E iterations
 (E = ``target_eval_iterations``, PRPG's reuse window), so the env-steps it really
 stepped are (J + min(E, J)) / J times as many. The ratio is that sampled rate over raw
-stepping of the same env (``raw.json``; a Reacher type without its own row uses another
+stepping of the same env, counting the padded rows of a last chunk as stepped (``raw.json``; a Reacher type without its own row uses another
 Reacher type's: the types differ in parameters, not in the model's size). The adaptation
 seconds include the adaptation program's compile when the cache was cold (the first
 suite of an env in a call), so that suite's ratio is a lower bound.
@@ -49,15 +49,17 @@ def suite_row(folder: pathlib.Path, rates: dict[str, float]) -> dict | None:
     reported = summary.get("env_steps_per_second")
     if not reported:
         return None
-    sampled = float(reported) * (j + e) / j
-    hit = raw_for(cfg["env"], rates)
     runs = int(summary["runs"])
     chunk = int(summary.get("chunk_size") or runs)
+    n_chunks = int(summary.get("chunks") or -(-runs // chunk))
+    # every chunk runs ``chunk`` rows (the last one padded), the summary counts ``runs``
+    sampled = float(reported) * (j + e) / j * (n_chunks * chunk) / runs
+    hit = raw_for(cfg["env"], rates)
     return {
         "suite": summary["suite"],
         "env": cfg["env"],
         "runs": runs,
-        "batch_envs": min(chunk, runs) * int(cfg["batch_episodes"]),
+        "batch_envs": chunk * int(cfg["batch_episodes"]),
         "iterations": j,
         "target_eval_iterations": e,
         "reported_env_steps_per_s": float(reported),

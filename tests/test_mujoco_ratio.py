@@ -11,7 +11,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import mujoco_ratio  # noqa: E402
 
 
-def _suite(folder: pathlib.Path, name, env, rate, iterations, window, runs=180, chunk=180):
+def _suite(
+    folder: pathlib.Path, name, env, rate, iterations, window, runs=180, chunk=180, chunks=1
+):
     folder.mkdir(parents=True)
     (folder / "summary.json").write_text(
         json.dumps(
@@ -19,6 +21,7 @@ def _suite(folder: pathlib.Path, name, env, rate, iterations, window, runs=180, 
                 "suite": name,
                 "runs": runs,
                 "chunk_size": chunk,
+                "chunks": chunks,
                 "env_steps_per_second": rate,
                 "device_kind": "NVIDIA H100",
             }
@@ -35,7 +38,11 @@ def _suite(folder: pathlib.Path, name, env, rate, iterations, window, runs=180, 
 
 def test_ratio_counts_the_target_rollouts_and_uses_the_family_row(tmp_path):
     _suite(tmp_path / "hopper", "hopper", "hopper", 1.0e6, 100, 10)
-    _suite(tmp_path / "reacher-II", "reacher-II", "reacher-II", 2.0e6, 500, 31, chunk=90)
+    _suite(tmp_path / "reacher-II", "reacher-II", "reacher-II", 2.0e6, 500, 31, chunk=90, chunks=2)
+    # 2 chunks of 100 rows for 180 runs: 20 padded rows stepped too
+    _suite(
+        tmp_path / "halfcheetah", "halfcheetah", "halfcheetah", 1.8e6, 100, 10, chunk=100, chunks=2
+    )
     _suite(tmp_path / "swimmer", "swimmer", "swimmer", 1.0e6, 100, None)
     (tmp_path / "unfinished").mkdir()  # no summary: skipped
     raw = {
@@ -45,10 +52,14 @@ def test_ratio_counts_the_target_rollouts_and_uses_the_family_row(tmp_path):
         "results": [
             {"env": "hopper", "env_steps_per_s": 2.2e6},
             {"env": "reacher-I", "env_steps_per_s": 4.0e6},
+            {"env": "halfcheetah", "env_steps_per_s": 4.4e6},
         ],
     }
     by = {r["suite"]: r for r in mujoco_ratio.rows(tmp_path, raw)}
-    assert set(by) == {"hopper", "reacher-II", "swimmer"}
+    assert set(by) == {"hopper", "reacher-II", "swimmer", "halfcheetah"}
+    assert abs(by["halfcheetah"]["sampled_env_steps_per_s"] - 1.8e6 * 1.1 * 200 / 180) < 1e-3
+    assert abs(by["halfcheetah"]["ratio"] - 0.5) < 1e-9
+    assert by["halfcheetah"]["batch_envs"] == 100 * 50
     assert abs(by["hopper"]["sampled_env_steps_per_s"] - 1.1e6) < 1e-3
     assert abs(by["hopper"]["ratio"] - 0.5) < 1e-9
     assert by["reacher-II"]["raw_env"] == "reacher-I"
