@@ -45,21 +45,16 @@ nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | tee -a "$LOG"
 
 for p in $PASSES; do
   case $p in
-    one-*) prof="--profiles public-code" ;;
-    four-*) prof="" ;;
+    one-cold | four-cold | one-cold-tf)
+      cache=$W/cache-$p
+      rm -rf "$cache" ;;  # cold means an empty cache, also on a warm machine
+    one-warm | four-warm)
+      cache=$W/cache-${p%-warm}-cold
+      [ -d "$cache" ] || echo "[$p] warning: $(basename "$cache") is empty (run its cold pass first)" | tee -a "$LOG" ;;
     *) echo "unknown pass $p" | tee -a "$LOG"; continue ;;
   esac
-  case $p in
-    *-cold) cache=$W/cache-$p ;;
-    one-warm) cache=$W/cache-one-cold ;;
-    four-warm) cache=$W/cache-four-cold ;;
-    one-cold-tf) cache=$W/cache-$p ;;
-    *) echo "unknown pass $p" | tee -a "$LOG"; continue ;;
-  esac
-  case $p in
-    *-cold | *-cold-tf) rm -rf "$cache" ;;  # cold means an empty cache, also on a warm machine
-    *) [ -d "$cache" ] || echo "[$p] warning: $(basename "$cache") is empty (run its cold pass first)" | tee -a "$LOG" ;;
-  esac
+  prof=""
+  [ "${p%%-*}" = one ] && prof="--profiles public-code"
   rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0
   [ "$p" = one-cold-tf ] && tf=1

@@ -221,33 +221,32 @@ def target_return(
 
 
 def batch_signal(
-    net, env, params, beh: M.Behaviour, batch: Batch, u, method: M.MethodParams
+    net,
+    env,
+    params,
+    beh: M.Behaviour,
+    batch: Batch,
+    u,
+    method: M.MethodParams,
+    on_policy: bool = False,
 ) -> Signal:
     """Importance ratios (eq. 11 and alternatives) and the learning signal (eqs. 12,
-    13, RWR) of ``batch`` for the current ``params``, normalised for the surrogate."""
+    13, RWR) of ``batch`` for the current ``params``, normalised for the surrogate.
+    ``on_policy`` (static, ``TrainConfig.on_policy``): the current ``params`` sampled the
+    batch and the method weights no episode, so the ratios are exactly 1 (what
+    :func:`irljax.methods.importance_ratio` returns for an on-policy batch) and neither
+    the behaviour's densities nor the ratio kinds are computed."""
     mean_old, log_std_old = distribution(net, params, batch.obs, method.tanh_mean)
     logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
-    mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
-    logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
-    log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
-    ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
-    coef, weights = M.learning_signal(
-        batch.rewards, batch.mask, ratio, u, jnp.exp(log_std_old).mean(), method
-    )
-    coef = coef / M.loss_normaliser(batch.mask, method)
-    return Signal(mean_old, log_std_old, logp_old, ratio, coef, weights)
-
-
-def on_policy_signal(net, params, batch: Batch, u, method: M.MethodParams) -> Signal:
-    """:func:`batch_signal` of a batch the current ``params`` sampled, for a method
-    without episode weighting (``TrainConfig.on_policy``): the importance ratios are
-    exactly 1 (what :func:`irljax.methods.importance_ratio` returns for an on-policy
-    batch), so neither the behaviour's densities nor the ratio kinds are computed."""
-    mean_old, log_std_old = distribution(net, params, batch.obs, method.tanh_mean)
-    logp_old = gaussian_logp(mean_old, log_std_old, batch.actions)
-    ratio = jnp.ones_like(logp_old)
-    # the generic signal of ratios 1 (a hand-simplified one changes XLA's fusion of the
-    # gradient and the last bits)
+    if on_policy:
+        # the generic signal below is kept for ratios 1: a hand-simplified one changes
+        # XLA's fusion of the gradient and the last bits
+        ratio = jnp.ones_like(logp_old)
+    else:
+        mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
+        logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
+        log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
+        ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
     coef, weights = M.learning_signal(
         batch.rewards, batch.mask, ratio, u, jnp.exp(log_std_old).mean(), method
     )
@@ -337,10 +336,7 @@ def make_loop(config: TrainConfig) -> Loop:
             batch_return,
             lambda: sample(k_eval, env_params, ls.params, False, method),
         )
-        if config.on_policy:
-            sig = on_policy_signal(net, ls.params, batch, ls.u, method)
-        else:
-            sig = batch_signal(net, env, ls.params, beh, batch, ls.u, method)
+        sig = batch_signal(net, env, ls.params, beh, batch, ls.u, method, config.on_policy)
         objective = batch_objective(net, batch, sig, method)
         params, opt_state, info = learner.step(ls.params, ls.opt_state, objective, method)
         params, opt_state = keep_unless(
