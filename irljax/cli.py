@@ -50,6 +50,14 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         help="compile every suite's own programs (default: suites that can, e.g. nav-I and "
         "nav-III, share one pretraining and one adaptation program; same results)",
     )
+    e.add_argument(
+        "--compile-workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="threads that compile the sweep's programs side by side before they run "
+        "(default: one per program, up to the cores; 0: compile each at its first call)",
+    )
 
 
 def _suite_from_args(name: str, args):
@@ -193,6 +201,7 @@ def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None):
         progress=not args.quiet,
         measure_latency=not args.no_latency,
         env_overrides=env_ov,
+        compile_workers=args.compile_workers,
     )
     if len(suites) == 1:
         return [run_suite(suites[0], outs[0], **common)]

@@ -55,6 +55,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     train_config,
     variants,
 )
+from irljax.precompile import Compiling, Job
 from irljax.sharding import (  # noqa: F401
     RUN_AXIS,
     _broadcast,
@@ -136,6 +137,83 @@ def programs_for(plan: Plan, env: str | None = None) -> Programs:
     )
 
 
+def _pretrain_args(plan: Plan, prev):
+    """``args_for(sel)``: the pretraining program's host arguments for items ``sel`` of
+    the rows some run needs (``np.unique(plan.index["pc"])``)."""
+    c = plan.suite.changes
+    needed = np.unique(plan.index["pc"])
+    dummy = init_policy_shapes(plan.cfg)
+    keys = pretrain_keys(plan.suite)
+
+    def args_for(sel):
+        r = needed[sel]
+        return (
+            keys[r % c],
+            _take(prev, r),
+            _broadcast(dummy, len(sel)),
+            _take(plan.scratch, r // c),
+        )
+
+    return args_for
+
+
+def _adapt_args(plan: Plan, new, theta_prev):
+    """``args_for(sel)``: the adaptation program's host arguments for runs ``sel``."""
+    idx = plan.index
+    keys = adapt_keys(plan.suite, idx["change"], idx["seed"])
+
+    def args_for(sel):
+        pc = idx["pc"][sel]
+        return (
+            keys[sel],
+            _take(new, pc),
+            _take(theta_prev, pc),
+            _take(plan.methods, idx["method"][sel]),
+        )
+
+    return args_for
+
+
+def _chunk_path(plan: Plan):
+    chunk_dir = plan.out / f"chunks{plan.tag}"
+    return lambda i: chunk_dir / f"chunk_{i:05d}"
+
+
+def _single_args(plan: Plan, new, theta_prev):
+    """One run's arguments (variant 0, change 0): the latency program's call."""
+    key = adapt_keys(plan.suite, np.zeros(1, int), np.zeros(1, int))[0]
+    return (
+        key,
+        jax.tree.map(lambda x: x[0], new),
+        jax.tree.map(lambda x: x[0], theta_prev),
+        jax.tree.map(lambda x: x[0], plan.methods),
+    )
+
+
+def _compile_jobs(ready: _Ready, programs: Programs, measure_latency: bool) -> list[Job]:
+    """The programs ``ready`` will call (none for a phase already on disk), at the
+    arguments of their first call, for :class:`irljax.precompile.Compiling`."""
+    plan = ready.plan
+    if programs.env != ready.env:
+        ready = ready.embedded(programs.env)
+    rows = len(plan.suite.profiles) * plan.suite.changes
+    theta = _broadcast(init_policy_shapes(plan.cfg), rows)  # stands in for pretraining's
+    jobs = []
+    if not exists(plan.out / f"pretrain{plan.tag}"):
+        chunk = pretrain_chunk(plan)
+        n = np.unique(plan.index["pc"]).size
+        args = _pretrain_args(plan, ready.prev)(np.arange(chunk) % n)
+        jobs.append(Job("sweep_pretrain", programs.pretrain, put_sharded(args, plan.mesh)))
+    n_runs = plan.index["method"].size
+    chunk_path = _chunk_path(plan)
+    if not all(exists(chunk_path(i)) for i in range(math.ceil(n_runs / plan.chunk_size))):
+        args = _adapt_args(plan, ready.new, theta)(np.arange(plan.chunk_size) % n_runs)
+        jobs.append(Job("sweep_adapt", programs.adapt, put_sharded(args, plan.mesh)))
+    if measure_latency:
+        jobs.append(Job("single_run", programs.single, _single_args(plan, ready.new, theta)))
+    return jobs
+
+
 def _pretrain(plan: Plan, prev, progress: bool, fn=None):
     """Phase 1: one pretrained policy per (profile, change) that some run needs, one
     program (``fn``: :attr:`Programs.pretrain`). Returns policies and curves for every
@@ -159,23 +237,13 @@ def _pretrain(plan: Plan, prev, progress: bool, fn=None):
             )
         return pre["params"], np.asarray(pre["avg_return"]), 0.0
     n = needed.size
-    dummy = init_policy_shapes(plan.cfg)
-    keys = pretrain_keys(suite)
+    args_for = _pretrain_args(plan, prev)
     chunk = pretrain_chunk(plan)
     if progress:
         print(
             f"[{suite.name}] pretraining {n} policies ({len(suite.profiles)} profiles, up to "
             f"{plan.pre_cfg.iterations} iterations) ...",
             flush=True,
-        )
-
-    def args_for(sel):
-        r = needed[sel]
-        return (
-            keys[r % c],
-            _take(prev, r),
-            _broadcast(dummy, len(sel)),
-            _take(plan.scratch, r // c),
         )
 
     if fn is None:
@@ -201,19 +269,9 @@ def _pretrain(plan: Plan, prev, progress: bool, fn=None):
 def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
     """Phase 2: every run (variant x change x seed) in chunks, each chunk checkpointed
     (``fn``: :attr:`Programs.adapt`)."""
-    idx = plan.index
-    n_runs = idx["method"].size
-    keys = adapt_keys(plan.suite, idx["change"], idx["seed"])
+    n_runs = plan.index["method"].size
     iters = plan.cfg.iterations
-
-    def args_for(sel):
-        pc = idx["pc"][sel]
-        return (
-            keys[sel],
-            _take(new, pc),
-            _take(theta_prev, pc),
-            _take(plan.methods, idx["method"][sel]),
-        )
+    args_for = _adapt_args(plan, new, theta_prev)
 
     def check(i, res, n):
         for k in RESULT_FIELDS:
@@ -230,11 +288,7 @@ def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
         _, met = fn(*args)
         return {k: getattr(met, k) for k in RESULT_FIELDS}
 
-    chunk_dir = plan.out / f"chunks{plan.tag}"
-
-    def chunk_path(i):
-        return chunk_dir / f"chunk_{i:05d}"
-
+    chunk_path = _chunk_path(plan)
     n_chunks = math.ceil(n_runs / plan.chunk_size)
     done = sum(exists(chunk_path(i)) for i in range(n_chunks))
     bar = _progress(n_chunks, plan.suite.name, progress, initial=done)
@@ -265,6 +319,7 @@ def run_suite(
     measure_latency: bool = True,
     devices=None,
     env_overrides: dict[str, float] | None = None,
+    compile_workers: int | None = None,
 ) -> SuiteResult:
     """Run (or resume) one suite into ``out``: plan -> pretrain -> adapt -> summarise
     (:func:`run_suites` of this one suite: its own programs, no ``[fuse]`` line).
@@ -276,6 +331,7 @@ def run_suite(
       config_overrides: TrainConfig fields (e.g. {"horizon": 50}).
       changes_subset: only these change indices (keys as in the full sweep).
       env_overrides: EnvParams fields set for every profile (e.g. {"released_reward": 1}).
+      compile_workers: as in :func:`run_suites`.
     """
     return run_suites(
         [suite],
@@ -288,6 +344,7 @@ def run_suite(
         measure_latency=measure_latency,
         devices=devices,
         env_overrides=env_overrides,
+        compile_workers=compile_workers,
     )[0]
 
 
@@ -303,6 +360,7 @@ def run_suites(
     measure_latency: bool = True,
     devices=None,
     env_overrides: dict[str, float] | None = None,
+    compile_workers: int | None = None,
 ) -> list[SuiteResult]:
     """Run (or resume) several suites, ``suites[i]`` into ``outs[i]`` (the options as in
     :func:`run_suite`, for every suite). Suites whose programs agree in everything static
@@ -310,9 +368,17 @@ def run_suites(
     pretraining and one adaptation program, compiled once; the others (or all, with
     ``fuse=False``) run their own, with a log line saying why. Every suite is planned
     and checked (manifest, chunk size, env params) before anything compiles, and each
-    writes the same files as :func:`run_suite` would. Results in the order given."""
+    writes the same files as :func:`run_suite` would. Results in the order given.
+
+    ``compile_workers``: threads that compile the programs side by side before their
+    first call (:mod:`irljax.precompile`; None = one per program up to the cores, 0 =
+    lazily at the first call, one after another)."""
     if len(suites) != len(outs):
         raise ValueError(f"{len(suites)} suites but {len(outs)} output folders")
+    if compile_workers is not None and compile_workers < 0:
+        raise ValueError(
+            f"compile_workers must be >= 0 (0 = compile lazily), not {compile_workers}"
+        )
     ready = [
         _prepare(
             s,
@@ -334,10 +400,19 @@ def run_suites(
         if g.message and jax.process_index() == 0:
             print(g.message, flush=True)
     results: list[SuiteResult | None] = [None] * len(ready)
-    for g in groups:
-        programs = programs_for(ready[g.members[0]].plan, g.env)
-        for i in g.members:
-            results[i] = _execute(ready[i], programs, progress, measure_latency)
+    programs = [programs_for(ready[g.members[0]].plan, g.env) for g in groups]
+    jobs = [
+        [j for i in g.members for j in _compile_jobs(ready[i], p, measure_latency)]
+        for g, p in zip(groups, programs, strict=True)
+    ]
+    compiling = Compiling(jobs, compile_workers, progress)
+    try:
+        for k, (g, p) in enumerate(zip(groups, programs, strict=True)):
+            compiling.wait(k)
+            for i in g.members:
+                results[i] = _execute(ready[i], p, progress, measure_latency)
+    finally:
+        compiling.close()
     return results
 
 
@@ -495,13 +570,7 @@ def measure_seconds_per_iteration(adapt, new, theta_prev, plan, repeats: int = 1
     ``adapt``: :func:`~irljax.train.make_adapt`'s function, or one jitted already
     (:attr:`Programs.single`, compiled once for suites that share it)."""
     one = adapt if hasattr(adapt, "lower") else jax.jit(adapt)
-    key = adapt_keys(plan.suite, np.zeros(1, int), np.zeros(1, int))[0]
-    args = (
-        key,
-        jax.tree.map(lambda x: x[0], new),
-        jax.tree.map(lambda x: x[0], theta_prev),
-        jax.tree.map(lambda x: x[0], plan.methods),
-    )
+    args = _single_args(plan, new, theta_prev)
     jax.block_until_ready(one(*args))  # compile
     t0 = time.time()
     for _ in range(repeats):

@@ -141,7 +141,9 @@ def test_incompatible_pair_falls_back_before_anything_compiles(
     # stop short of running: record which programs each suite would run through
     monkeypatch.setattr(sweep, "_execute", lambda ready, programs, *a: used.append(programs))
     with Compiles() as c:
-        run_suites([a, b], [tmp_path / "a", tmp_path / "b"], config_overrides=CONFIG)
+        run_suites(
+            [a, b], [tmp_path / "a", tmp_path / "b"], config_overrides=CONFIG, compile_workers=0
+        )
     out = capsys.readouterr().out
     assert "[fuse] nav-I cannot share programs and runs its own" in out
     assert "adaptation iterations 3 vs 2" in out
@@ -165,7 +167,9 @@ def test_a_single_suite_runs_its_own_programs_without_a_message(
     # run_suite is run_suites of one suite: stop short of running, as above
     monkeypatch.setattr(sweep, "_execute", execute)
     with Compiles() as c:
-        res = run_suite(small_suite("nav-I"), tmp_path / "a", config_overrides=CONFIG)
+        res = run_suite(
+            small_suite("nav-I"), tmp_path / "a", config_overrides=CONFIG, compile_workers=0
+        )
     assert res == "result"
     assert "[fuse]" not in capsys.readouterr().out
     ((ready, programs, progress, measure_latency),) = used
