@@ -11,10 +11,12 @@
 #   one-warm     the same, the cache one-cold filled           (target <= 10 s)
 #   four-cold    all four profiles, empty cache                (target <= 60 s)
 #   four-warm    the same, the cache four-cold filled
+#   one-cold-lazy one-cold with --compile-workers 0 (each program compiled at its first
+#                call, one after another: what irljax.precompile's threads save)
 #   one-cold-tf  one-cold with JAX_THREEFRY_GPU_KERNEL_LOWERING=1 (one GPU kernel per
 #                threefry call instead of the inlined hash: the largest compile lever
 #                found on CPU, benchmarks/results/speed/compile-cpu.md; same bits)
-# PASSES picks and orders them (default: the five, in that order); a pass starts only
+# PASSES picks and orders them (default: the six, in that order); a pass starts only
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
 # per-suite rows (summary.json: wall, pretraining, adaptation compute) and the pass's own
 # wall are appended to $OUT/passes.csv, and the small files (tables.md, summary.json,
@@ -26,7 +28,7 @@ set -u
 T0=$(date +%s)
 OUT=${OUT:-results/gpu-speed}
 DEADLINE=${DEADLINE:-540}
-PASSES=${PASSES:-one-cold one-warm four-cold four-warm one-cold-tf}
+PASSES=${PASSES:-one-cold one-warm four-cold four-warm one-cold-lazy one-cold-tf}
 PY=${PY:-python3}
 BENCH_ARGS=${BENCH_ARGS:-}
 export PYTHONUNBUFFERED=1
@@ -45,7 +47,7 @@ nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | tee -a "$LOG"
 
 for p in $PASSES; do
   case $p in
-    one-cold | four-cold | one-cold-tf)
+    one-cold | four-cold | one-cold-tf | one-cold-lazy)
       cache=$W/cache-$p
       rm -rf "$cache" ;;  # cold means an empty cache, also on a warm machine
     one-warm | four-warm)
@@ -58,6 +60,8 @@ for p in $PASSES; do
   rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0
   [ "$p" = one-cold-tf ] && tf=1
+  lazy=""
+  [ "$p" = one-cold-lazy ] && lazy="--compile-workers 0"
   l=$(left)
   if [ "$l" -lt "${MIN_START:-60}" ]; then
     echo "[$p] not started: ${l}s left" | tee -a "$LOG"
@@ -67,7 +71,7 @@ for p in $PASSES; do
   s=$(date +%s)
   # shellcheck disable=SC2086
   IRLJAX_CACHE_DIR=$cache JAX_THREEFRY_GPU_KERNEL_LOWERING=$tf timeout "$l" \
-    $PY -m irljax bench $prof --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
+    $PY -m irljax bench $prof $lazy --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
   rc=$?
   wall=$(($(date +%s) - s))
   tail -2 "$W/$p.log" | tee -a "$LOG"

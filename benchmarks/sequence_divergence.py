@@ -1,0 +1,115 @@
+"""Why runs of a long sequence turn non-finite (RESULTS 6, the H100 sequence run).
+
+    python benchmarks/sequence_divergence.py --suite nav-I --profile public-code \
+        --methods pretrained,pr,proposed --n-changes 12 --seeds 2 [--set KEY=VALUE ...] \
+        [--out FILE.csv]
+
+Replays ``irljax sequence`` change by change in Python, with the same plan, pretrained
+policies and random keys as :func:`irljax.sequence.make_sequence` (so the numbers are
+the sequence run's), and records per run and change what the sequence tables do not:
+the first non-finite iteration, the largest gradient norm, the policy's log std (min,
+max) and the largest absolute weight of the mean head, after each change.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import tempfile
+
+import jax
+import numpy as np
+import pandas as pd
+
+from irljax.sequence_plan import SequenceSpec, plan_sequence, run_keys, sequence_params
+from irljax.sequence_run import _pretrain
+from irljax.sharding import _take
+from irljax.suites import get_suite
+from irljax.train import make_adapt
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--suite", default="nav-I")
+    ap.add_argument("--profile", default="public-code")
+    ap.add_argument("--methods", default="pretrained,pr,proposed")
+    ap.add_argument("--n-changes", type=int, default=12)
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--iterations", type=int, default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--out", default=None)
+    ap.add_argument(
+        "--trace", type=int, default=None, metavar="CHANGE",
+        help="also print every iteration's metrics of this change (1-based) and stop there",
+    )
+    a = ap.parse_args(argv)
+    kw = dict(profiles=(a.profile,), methods=tuple(a.methods.split(",")), changes=1)
+    kw.update(seeds=a.seeds, lr_grid=())
+    if a.iterations:
+        kw["iterations"] = a.iterations
+    suite = get_suite(a.suite, **kw)
+    spec = SequenceSpec(n_changes=a.n_changes)
+    overrides = {k: float(v) for k, v in (x.split('=', 1) for x in a.set)} or None
+    plan = plan_sequence(suite, spec, tempfile.mkdtemp(), method_overrides=overrides)
+    envs_ps = jax.tree.map(np.asarray, sequence_params(plan.suite, plan.n_envs))
+    theta, _ = _pretrain(plan, envs_ps, progress=False)
+    idx = plan.index
+    keys = run_keys(plan.suite, idx["sequence"], idx["seed"])
+    adapt = jax.jit(jax.vmap(make_adapt(plan.cfg)))
+    params = _take(theta, idx["ps"])
+    methods = _take(plan.methods, idx["method"])
+    envs_run = _take(envs_ps, idx["ps"])
+    # make_sequence: k_adapt, k_eval = split(key); one key per change: split(k_adapt, n)
+    k_change = jax.vmap(lambda k: jax.random.split(jax.random.split(k)[0], a.n_changes))(keys)
+    labels = [v.label for v in plan.variants]
+    rows = []
+    for c in range(a.n_changes):
+        env_c = jax.tree.map(lambda x, c=c: x[:, c + 1], envs_run)  # M_0 was pretraining
+        params, met = adapt(k_change[:, c], env_c, params, methods)
+        if a.trace == c + 1:
+            _print_trace(met, labels, idx)
+            break
+        fin = np.asarray(met.finite)
+        gn = np.asarray(met.grad_norm)
+        log_std = np.asarray(params["params"]["log_std"])
+        head = [k for k in params["params"] if k.startswith("Dense")][-1]
+        w = np.abs(np.asarray(params["params"][head]["kernel"])).max(axis=(1, 2))
+        for r in range(fin.shape[0]):
+            bad = np.flatnonzero(~fin[r])
+            rows.append(
+                dict(
+                    method=labels[idx["method"][r]],
+                    seed=int(idx["seed"][r]),
+                    change=c + 1,
+                    avg_return=float(np.nanmean(np.asarray(met.avg_return)[r])),
+                    first_nonfinite=int(bad[0]) if bad.size else -1,
+                    grad_norm_max=float(np.nanmax(gn[r])) if np.isfinite(gn[r]).any() else np.nan,
+                    log_std_min=float(log_std[r].min()),
+                    log_std_max=float(log_std[r].max()),
+                    head_w_max=float(w[r]),
+                )
+            )
+    df = pd.DataFrame(rows)
+    with pd.option_context("display.width", 200, "display.max_rows", 500):
+        print(df.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    if a.out:
+        pathlib.Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        df.to_csv(a.out, index=False)
+    return 0
+
+
+def _print_trace(met, labels, idx) -> None:
+    fields = ("avg_return", "behaviour_return", "grad_norm", "mean_weight_max", "episode_length")
+    rows = []
+    for r in range(np.asarray(met.finite).shape[0]):
+        for j in range(np.asarray(met.finite).shape[1]):
+            row = dict(method=labels[idx["method"][r]], seed=int(idx["seed"][r]), iteration=j)
+            row.update({f: float(np.asarray(getattr(met, f))[r, j]) for f in fields})
+            row["finite"] = bool(np.asarray(met.finite)[r, j])
+            rows.append(row)
+    with pd.option_context("display.width", 200, "display.max_rows", 5000):
+        print(pd.DataFrame(rows).to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
