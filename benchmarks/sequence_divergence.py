@@ -5,10 +5,11 @@
         [--out FILE.csv]
 
 Replays ``irljax sequence`` change by change in Python, with the same plan, pretrained
-policies and random keys as :func:`irljax.sequence.make_sequence` (so the numbers are
-the sequence run's), and records per run and change what the sequence tables do not:
-the first non-finite iteration, the largest gradient norm, the policy's log std (min,
-max) and the largest absolute weight of the mean head, after each change.
+policies and random keys as :func:`irljax.sequence.make_sequence` (the same returns to
+float32 rounding: tests/test_sequence_divergence.py), and records per run and change
+what the sequence tables do not: the first non-finite iteration, the largest gradient
+norm, the policy's log std (min, max) and the largest absolute weight of the mean head
+after each change. ``--trace CHANGE`` prints every iteration of one change instead.
 """
 
 from __future__ import annotations
@@ -36,22 +37,50 @@ def main(argv=None) -> int:
     ap.add_argument("--n-changes", type=int, default=12)
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--iterations", type=int, default=None)
+    ap.add_argument("--pretrain-iterations", type=int, default=None)
+    ap.add_argument("--batch-episodes", type=int, default=None)
+    ap.add_argument("--horizon", type=int, default=None)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--out", default=None)
     ap.add_argument(
-        "--trace", type=int, default=None, metavar="CHANGE",
+        "--trace",
+        type=int,
+        default=None,
+        metavar="CHANGE",
         help="also print every iteration's metrics of this change (1-based) and stop there",
     )
     a = ap.parse_args(argv)
     kw = dict(profiles=(a.profile,), methods=tuple(a.methods.split(",")), changes=1)
     kw.update(seeds=a.seeds, lr_grid=())
-    if a.iterations:
-        kw["iterations"] = a.iterations
+    for k in ("iterations", "pretrain_iterations", "batch_episodes"):
+        if getattr(a, k):
+            kw[k] = getattr(a, k)
     suite = get_suite(a.suite, **kw)
-    spec = SequenceSpec(n_changes=a.n_changes)
-    overrides = {k: float(v) for k, v in (x.split('=', 1) for x in a.set)} or None
-    plan = plan_sequence(suite, spec, tempfile.mkdtemp(), method_overrides=overrides)
-    envs_ps = jax.tree.map(np.asarray, sequence_params(plan.suite, plan.n_envs))
+    overrides = {k: float(v) for k, v in (x.split("=", 1) for x in a.set)} or None
+    config = {"horizon": a.horizon} if a.horizon else None
+    df = replay(suite, a.n_changes, overrides, config, a.trace)
+    if df is None:
+        return 0
+    with pd.option_context("display.width", 200, "display.max_rows", 500):
+        print(df.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    if a.out:
+        pathlib.Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        df.to_csv(a.out, index=False)
+    return 0
+
+
+def replay(suite, n_changes: int, method_overrides=None, config_overrides=None, trace=None):
+    """The per-run, per-change table of ``suite`` run as a sequence of ``n_changes``
+    (None when ``trace`` printed a change's iterations instead)."""
+    spec = SequenceSpec(n_changes=n_changes)
+    plan = plan_sequence(
+        suite,
+        spec,
+        tempfile.mkdtemp(),
+        method_overrides=method_overrides,
+        config_overrides=config_overrides,
+    )
+    envs_ps = jax.tree.map(np.asarray, sequence_params(plan.suite, plan.n_envs, plan.env_overrides))
     theta, _ = _pretrain(plan, envs_ps, progress=False)
     idx = plan.index
     keys = run_keys(plan.suite, idx["sequence"], idx["seed"])
@@ -60,15 +89,15 @@ def main(argv=None) -> int:
     methods = _take(plan.methods, idx["method"])
     envs_run = _take(envs_ps, idx["ps"])
     # make_sequence: k_adapt, k_eval = split(key); one key per change: split(k_adapt, n)
-    k_change = jax.vmap(lambda k: jax.random.split(jax.random.split(k)[0], a.n_changes))(keys)
+    k_change = jax.vmap(lambda k: jax.random.split(jax.random.split(k)[0], n_changes))(keys)
     labels = [v.label for v in plan.variants]
     rows = []
-    for c in range(a.n_changes):
+    for c in range(n_changes):
         env_c = jax.tree.map(lambda x, c=c: x[:, c + 1], envs_run)  # M_0 was pretraining
         params, met = adapt(k_change[:, c], env_c, params, methods)
-        if a.trace == c + 1:
+        if trace == c + 1:
             _print_trace(met, labels, idx)
-            break
+            return None
         fin = np.asarray(met.finite)
         gn = np.asarray(met.grad_norm)
         log_std = np.asarray(params["params"]["log_std"])
@@ -81,7 +110,7 @@ def main(argv=None) -> int:
                     method=labels[idx["method"][r]],
                     seed=int(idx["seed"][r]),
                     change=c + 1,
-                    avg_return=float(np.nanmean(np.asarray(met.avg_return)[r])),
+                    avg_return=float(np.asarray(met.avg_return)[r].mean()),
                     first_nonfinite=int(bad[0]) if bad.size else -1,
                     grad_norm_max=float(np.nanmax(gn[r])) if np.isfinite(gn[r]).any() else np.nan,
                     log_std_min=float(log_std[r].min()),
@@ -89,13 +118,7 @@ def main(argv=None) -> int:
                     head_w_max=float(w[r]),
                 )
             )
-    df = pd.DataFrame(rows)
-    with pd.option_context("display.width", 200, "display.max_rows", 500):
-        print(df.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
-    if a.out:
-        pathlib.Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-        df.to_csv(a.out, index=False)
-    return 0
+    return pd.DataFrame(rows)
 
 
 def _print_trace(met, labels, idx) -> None:
