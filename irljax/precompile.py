@@ -105,12 +105,16 @@ class Compiling:
             self.close()
 
     def close(self) -> None:
+        """Stop compiling: after the last group is ready, or when the sweep stopped early
+        (an error, Ctrl-C), where programs not yet started are dropped and running ones
+        are not waited for."""
         if self._pool is None:
             return
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        finished = all(f.done() for f in self._futures.values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = None
         self.seconds = time.time() - self.t0
-        if self.progress:
+        if self.progress and finished:
             print(f"[compile] {self.n} programs ready after {self.seconds:.1f}s", flush=True)
 
 
