@@ -10,8 +10,15 @@ arguments of the same shapes, dtypes and shardings then runs it without compilin
 programs, so results are the same bits.
 
 Only the compile moves: a program's tracing (Python, under the GIL) still runs in its
-thread, and a group's programs are waited for just before that group runs, so later
-groups keep compiling while earlier ones compute.
+thread. Every program is ready before the first suite computes, so compiles overlap
+each other but not the sweep's computing or its timings (``summary.json``'s wall and
+compute seconds exclude this phase; ``compile_seconds_ahead`` records it). Compiling
+ahead is an optimisation only: a program that fails to compile here is reported and
+left to compile at its first call, which raises the error if it is real.
+
+JAX settings made with a ``with`` block (``jax.default_device``, x64, matmul precision)
+are per thread: a caller who wraps a sweep in one gets programs compiled for the global
+settings here and again at the call (correct, only slower).
 """
 
 from __future__ import annotations
@@ -68,54 +75,69 @@ def default_workers(n_jobs: int) -> int:
     return max(1, min(n_jobs, cores))
 
 
-class Compiling:
-    """Programs compiling in a thread pool; :meth:`wait` blocks until the named group's
-    programs are ready and re-raises a compile error. ``workers=0``: nothing is
-    submitted (the programs compile lazily at their first call, as plain jit does)."""
+THREAD_PREFIX = "irljax-compile"
 
-    def __init__(self, groups: Sequence[Sequence[Job]], workers: int | None, progress: bool):
+
+class Compiling:
+    """Programs compiling in a thread pool; :meth:`wait` blocks until all are ready.
+    ``workers=0``: nothing is submitted (each program compiles lazily at its first call,
+    as plain jit does). A compile error is printed and not raised (the program then
+    compiles at its first call). ``progress``: print what happens (process 0 only)."""
+
+    def __init__(self, jobs: Sequence[Job], workers: int | None, progress: bool):
         self.t0 = time.time()
-        self.progress = progress
-        flat = unique([j for g in groups for j in g])
+        self.progress = progress and jax.process_index() == 0
+        flat = unique(jobs)
         self.n = len(flat)
         self.workers = default_workers(self.n) if workers is None else int(workers)
         if self.workers < 0:
             raise ValueError(f"compile workers must be >= 0 (0 = compile lazily), not {workers}")
         self._pool = None
-        self._futures: dict[tuple, cf.Future] = {}
-        self._groups = [[signature(j) for j in g] for g in groups]
+        self._futures: dict[str, cf.Future] = {}
         self.seconds = 0.0
+        self.failed: list[str] = []
         if self.workers == 0 or self.n == 0:
             return
-        if progress:
+        if self.progress:
             print(
                 f"[compile] {self.n} programs in {min(self.workers, self.n)} threads ...",
                 flush=True,
             )
-        self._pool = cf.ThreadPoolExecutor(self.workers, thread_name_prefix="irljax-compile")
-        for j in flat:
-            self._futures[signature(j)] = self._pool.submit(_compile, j)
+        self._pool = cf.ThreadPoolExecutor(self.workers, thread_name_prefix=THREAD_PREFIX)
+        for k, j in enumerate(flat):
+            self._futures[f"{j.name}#{k}"] = self._pool.submit(_compile, j)
 
-    def wait(self, group: int) -> None:
-        for s in self._groups[group]:
-            fut = self._futures.get(s)
-            if fut is not None:
+    def wait(self) -> float:
+        """Block until every program is compiled (or failed); the seconds since the start."""
+        for name, fut in self._futures.items():
+            try:
                 fut.result()
-        if self._pool is not None and all(f.done() for f in self._futures.values()):
-            self.close()
+            except Exception as e:  # noqa: BLE001 - an optimisation: the call compiles again
+                self.failed.append(name)
+                if self.progress:
+                    print(
+                        f"[compile] {name.split('#')[0]} failed to compile ahead "
+                        f"({type(e).__name__}: {e}); it compiles at its first call",
+                        flush=True,
+                    )
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+            self.seconds = time.time() - self.t0
+            if self.progress:
+                print(f"[compile] {self.n} programs ready after {self.seconds:.1f}s", flush=True)
+        return self.seconds
 
     def close(self) -> None:
-        """Stop compiling: after the last group is ready, or when the sweep stopped early
-        (an error, Ctrl-C), where programs not yet started are dropped and running ones
-        are not waited for."""
+        """After an error or Ctrl-C: drop the programs not yet started. Running compiles
+        cannot be stopped; Python waits for them at exit (the message says so)."""
         if self._pool is None:
             return
-        finished = all(f.done() for f in self._futures.values())
+        running = sum(not f.done() for f in self._futures.values())
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = None
-        self.seconds = time.time() - self.t0
-        if self.progress and finished:
-            print(f"[compile] {self.n} programs ready after {self.seconds:.1f}s", flush=True)
+        if running and self.progress:
+            print(f"[compile] stopping: waiting for {running} running compile(s)", flush=True)
 
 
 def _compile(job: Job) -> Any:

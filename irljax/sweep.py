@@ -401,16 +401,17 @@ def run_suites(
             print(g.message, flush=True)
     results: list[SuiteResult | None] = [None] * len(ready)
     programs = [programs_for(ready[g.members[0]].plan, g.env) for g in groups]
-    jobs = [
-        [j for i in g.members for j in _compile_jobs(ready[i], p, measure_latency)]
-        for g, p in zip(groups, programs, strict=True)
-    ]
+    jobs = []
+    if compile_workers != 0:
+        for g, p in zip(groups, programs, strict=True):
+            jobs += [j for i in g.members for j in _compile_jobs(ready[i], p, measure_latency)]
     compiling = Compiling(jobs, compile_workers, progress)
+    del jobs  # the first chunks' device arguments
     try:
-        for k, (g, p) in enumerate(zip(groups, programs, strict=True)):
-            compiling.wait(k)
+        compile_seconds = compiling.wait()
+        for g, p in zip(groups, programs, strict=True):
             for i in g.members:
-                results[i] = _execute(ready[i], p, progress, measure_latency)
+                results[i] = _execute(ready[i], p, progress, measure_latency, compile_seconds)
     finally:
         compiling.close()
     return results
@@ -466,8 +467,16 @@ def _prepare(
     return _Ready(plan, prev, new, suite.env)
 
 
-def _execute(ready: _Ready, programs: Programs, progress: bool, measure_latency: bool):
-    """Pretrain, adapt, summarise and write one planned suite through ``programs``."""
+def _execute(
+    ready: _Ready,
+    programs: Programs,
+    progress: bool,
+    measure_latency: bool,
+    compile_seconds: float = 0.0,
+):
+    """Pretrain, adapt, summarise and write one planned suite through ``programs``
+    (``compile_seconds``: the sweep's programs compiled ahead, :mod:`irljax.precompile`;
+    not part of this suite's wall)."""
     plan = ready.plan
     if programs.env != ready.env:
         ready = ready.embedded(programs.env)
@@ -480,6 +489,7 @@ def _execute(ready: _Ready, programs: Programs, progress: bool, measure_latency:
         summary = _summarise(
             plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
         )
+        summary["compile_seconds_ahead"] = compile_seconds  # the sweep's, every suite
         if measure_latency:
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(
                 programs.single, ready.new, theta_prev, plan

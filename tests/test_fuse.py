@@ -160,7 +160,7 @@ def test_a_single_suite_runs_its_own_programs_without_a_message(
         assert fuse_groups([plan], fuse) == [Group((0,), "nav-I", "")]
     used = []
 
-    def execute(ready, programs, progress, measure_latency):
+    def execute(ready, programs, progress, measure_latency, *rest):
         used.append((ready, programs, progress, measure_latency))
         return "result"
 

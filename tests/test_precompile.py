@@ -1,8 +1,9 @@
 """Programs compiled side by side before their first call (irljax.precompile, issue 13):
-the sweep then runs them without compiling again, and writes the same bits as a sweep
-that compiles each program lazily."""
+they compile on the pool's threads, the sweep then runs them without compiling again,
+and it writes the same bits as a sweep that compiles each program lazily."""
 
 import collections
+import threading
 
 import jax
 import numpy as np
@@ -27,10 +28,12 @@ PROGRAMS = ("jit(sweep_pretrain)", "jit(sweep_adapt)", "jit(single_run)")
 
 
 class Compiles:
-    """Backend compiles of the sweep's programs (any thread) while active."""
+    """Backend compiles of the sweep's programs while active: how many per program, and
+    on which threads."""
 
     def __enter__(self):
         self.names = collections.Counter()
+        self.threads = set()
         monitoring.register_event_duration_secs_listener(self._hear)
         return self
 
@@ -38,6 +41,7 @@ class Compiles:
         name = kw.get("fun_name", "")
         if event == "/jax/core/compile/backend_compile_duration" and name in PROGRAMS:
             self.names[name] += 1
+            self.threads.add(threading.current_thread().name.split("_")[0])
 
     def __exit__(self, *exc):
         monitoring.unregister_event_duration_listener(self._hear)
@@ -46,25 +50,32 @@ class Compiles:
 @pytest.fixture(scope="module")
 def lazy_and_ahead(tmp_path_factory, small_suite):
     root = tmp_path_factory.mktemp("precompile")
-    mp = pytest.MonkeyPatch()
-    mp.setenv("IRLJAX_NO_CACHE", "1")
-    counts = {}
-    for mode, workers in (("lazy", 0), ("ahead", 2)):
-        suites = [small_suite("nav-I"), small_suite("nav-II", iterations=2)]  # two groups
-        outs = [root / mode / s.name for s in suites]
+    cache = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", None)  # count compiles, not cache hits
+    runs = {}
+    # two groups (nav-II adapts 2 iterations, nav-I 3), each its own programs
+    suites = [small_suite("nav-I"), small_suite("nav-II", iterations=2)]
+    for mode, workers, latency in (("ahead", 2, True), ("lazy", 0, False)):
         with Compiles() as c:
-            run_suites(suites, outs, config_overrides=CONFIG, compile_workers=workers)
-        counts[mode] = c.names
-    mp.undo()
-    return root, counts
+            run_suites(
+                suites,
+                [root / mode / s.name for s in suites],
+                config_overrides=CONFIG,
+                compile_workers=workers,
+                measure_latency=latency,
+                progress=False,
+            )
+        runs[mode] = c
+    jax.config.update("jax_compilation_cache_dir", cache)
+    return root, runs
 
 
-def test_each_program_compiles_once_either_way(lazy_and_ahead):
-    _, counts = lazy_and_ahead
-    # two groups (nav-II adapts 2 iterations, nav-I 3): each its own three programs
-    expected = {p: 2 for p in PROGRAMS}
-    assert dict(counts["lazy"]) == expected
-    assert dict(counts["ahead"]) == expected  # compiled ahead, not again at the call
+def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead):
+    _, runs = lazy_and_ahead
+    assert dict(runs["ahead"].names) == {p: 2 for p in PROGRAMS}  # not again at the call
+    assert runs["ahead"].threads == {precompile.THREAD_PREFIX}
+    assert dict(runs["lazy"].names) == {"jit(sweep_pretrain)": 2, "jit(sweep_adapt)": 2}
+    assert runs["lazy"].threads == {"MainThread"}
 
 
 def test_compiled_ahead_gives_the_same_bits(lazy_and_ahead):
@@ -87,20 +98,25 @@ def test_resumed_phases_are_not_compiled(lazy_and_ahead, small_suite):
     assert sweep._compile_jobs(ready, programs, measure_latency=False) == []
 
 
-def test_repeated_jobs_compile_once_and_bad_workers_are_refused(tmp_path, small_suite):
-    job = precompile.Job("f", print, (1, 2))
-    assert precompile.unique([job, job]) == [job]
+def test_jobs_of_equal_signature_compile_once_and_bad_workers_are_refused(tmp_path, small_suite):
+    f = jax.jit(lambda x: x + 1)
+    a = precompile.Job("a", f, (np.zeros(3, np.float32),))
+    b = precompile.Job("b", f, (np.ones(3, np.float32),))  # same shapes: the same program
+    c = precompile.Job("c", f, (np.zeros(3, np.int32),))
+    assert precompile.unique([a, b, c]) == [a, c]
     with pytest.raises(ValueError, match="compile_workers must be >= 0"):
         run_suites([small_suite("nav-I")], [tmp_path / "x"], compile_workers=-1)
     assert not (tmp_path / "x").exists()  # refused before the folder is written
 
 
-def test_a_compile_error_reaches_the_caller():
+def test_a_program_that_fails_ahead_is_reported_and_left_to_its_call(capsys):
     class Broken:
         def lower(self, *args):
             raise RuntimeError("cannot lower")
 
-    c = precompile.Compiling([[precompile.Job("broken", Broken(), ())]], 1, progress=False)
-    with pytest.raises(RuntimeError, match="cannot lower"):
-        c.wait(0)
-    c.close()
+    ok = precompile.Job("fine", jax.jit(lambda x: 2 * x), (np.zeros(2, np.float32),))
+    c = precompile.Compiling([precompile.Job("broken", Broken(), ()), ok], 2, progress=True)
+    c.wait()
+    out = capsys.readouterr().out
+    assert "broken failed to compile ahead (RuntimeError: cannot lower)" in out
+    assert c.failed == ["broken#0"] and "2 programs ready" in out
