@@ -9,9 +9,11 @@ per run; the loop also samples the target policy once more in its first E iterat
 (E = ``target_eval_iterations``, PRPG's reuse window), so the env-steps it really
 stepped are (J + min(E, J)) / J times as many. The ratio is that sampled rate over raw
 stepping of the same env, counting the padded rows of a last chunk as stepped (``raw.json``; a Reacher type without its own row uses another
-Reacher type's: the types differ in parameters, not in the model's size). The adaptation
-seconds include the adaptation program's compile when the cache was cold (the first
-suite of an env in a call), so that suite's ratio is a lower bound.
+Reacher type's: the types differ in parameters, not in the model's size). Since
+session 6 the programs compile ahead of the sweep (``irljax.precompile``), so the
+adaptation seconds exclude compiling; summaries written before (or with
+``--compile-workers 0``) include the adaptation program's compile when the cache was
+cold (the first suite of an env in a call), which makes that suite's ratio a lower bound.
 """
 
 from __future__ import annotations

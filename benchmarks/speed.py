@@ -52,8 +52,15 @@ from irljax.train import make_adapt
 def measure(suite, samples: int, chunk_size=None) -> dict:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.time()
+        # compile_workers=0: each program compiles inside its phase, as these fields
+        # were defined (the adaptation phase's seconds include its compile)
         res = run_suite(
-            suite, f"{d}/{suite.name}", chunk_size=chunk_size, progress=False, measure_latency=False
+            suite,
+            f"{d}/{suite.name}",
+            chunk_size=chunk_size,
+            progress=False,
+            measure_latency=False,
+            compile_workers=0,
         )
         sweep_wall = time.time() - t0
         theta = load_tree(pathlib.Path(d) / suite.name / "pretrain", "pretrain")["params"]
@@ -142,11 +149,13 @@ def _fuse_worker(mode: str, names: list[str], ov: dict, out: str) -> dict:
     t0, c0 = time.time(), time.process_time()
     if mode == "separate":
         res = [
-            run_suite(s, o, progress=False, measure_latency=False)
+            run_suite(s, o, progress=False, measure_latency=False, compile_workers=0)
             for s, o in zip(suites, outs, strict=True)
         ]
     elif mode == "fused":
-        res = sweep.run_suites(suites, outs, progress=False, measure_latency=False)
+        res = sweep.run_suites(
+            suites, outs, progress=False, measure_latency=False, compile_workers=0
+        )
     else:  # "cache:ENV": this process's one suite through ENV's programs
         env = mode.split(":", 1)[1]
         ready = [

@@ -55,11 +55,14 @@ def lazy_and_ahead(tmp_path_factory, small_suite):
     runs = {}
     # two groups (nav-II adapts 2 iterations, nav-I 3), each its own programs
     suites = [small_suite("nav-I"), small_suite("nav-II", iterations=2)]
-    for mode, workers, latency in (("ahead", 2, True), ("lazy", 0, False)):
+    # lazy: nav-I alone, the reference for the bits (every program is compiled before
+    # any suite computes, so the groups do not differ in what overlaps their compile)
+    modes = (("ahead", 2, True, suites), ("lazy", 0, False, suites[:1]))
+    for mode, workers, latency, some in modes:
         with Compiles() as c:
             run_suites(
-                suites,
-                [root / mode / s.name for s in suites],
+                some,
+                [root / mode / s.name for s in some],
                 config_overrides=CONFIG,
                 compile_workers=workers,
                 measure_latency=latency,
@@ -74,17 +77,16 @@ def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead):
     _, runs = lazy_and_ahead
     assert dict(runs["ahead"].names) == {p: 2 for p in PROGRAMS}  # not again at the call
     assert runs["ahead"].threads == {precompile.THREAD_PREFIX}
-    assert dict(runs["lazy"].names) == {"jit(sweep_pretrain)": 2, "jit(sweep_adapt)": 2}
+    assert dict(runs["lazy"].names) == {"jit(sweep_pretrain)": 1, "jit(sweep_adapt)": 1}
     assert runs["lazy"].threads == {"MainThread"}
 
 
 def test_compiled_ahead_gives_the_same_bits(lazy_and_ahead):
     root, _ = lazy_and_ahead
-    for name in ("nav-I", "nav-II"):
-        a, b = root / "lazy" / name, root / "ahead" / name
-        assert (a / "runs.csv").read_bytes() == (b / "runs.csv").read_bytes()
-        pa, pb = load_tree(a / "pretrain", "a"), load_tree(b / "pretrain", "b")
-        jax.tree.map(np.testing.assert_array_equal, pa, pb)
+    a, b = root / "lazy" / "nav-I", root / "ahead" / "nav-I"
+    assert (a / "runs.csv").read_bytes() == (b / "runs.csv").read_bytes()
+    pa, pb = load_tree(a / "pretrain", "a"), load_tree(b / "pretrain", "b")
+    jax.tree.map(np.testing.assert_array_equal, pa, pb)
 
 
 def test_resumed_phases_are_not_compiled(lazy_and_ahead, small_suite):

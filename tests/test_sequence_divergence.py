@@ -6,6 +6,7 @@ import pathlib
 import sys
 
 import numpy as np
+import pytest
 
 from irljax.sequence_run import SequenceSpec, run_sequence
 from irljax.suites import get_suite
@@ -16,6 +17,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import sequence_divergence  # noqa: E402
 
 
+@pytest.mark.slow  # a benchmark script's check (about a minute of compiles on CPU)
 def test_replay_gives_the_sequence_runs_returns(tmp_path):
     suite = get_suite(
         "nav-I",
