@@ -78,6 +78,11 @@ def default_workers(n_jobs: int) -> int:
 THREAD_PREFIX = "irljax-compile"
 
 
+def check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 0:
+        raise ValueError(f"compile_workers must be >= 0 (0 = compile lazily), not {workers}")
+
+
 class Compiling:
     """Programs compiling in a thread pool; :meth:`wait` blocks until all are ready.
     ``workers=0``: nothing is submitted (each program compiles lazily at its first call,
@@ -89,9 +94,8 @@ class Compiling:
         self.progress = progress and jax.process_index() == 0
         flat = unique(jobs)
         self.n = len(flat)
+        check_workers(workers)
         self.workers = default_workers(self.n) if workers is None else int(workers)
-        if self.workers < 0:
-            raise ValueError(f"compile workers must be >= 0 (0 = compile lazily), not {workers}")
         self._pool = None
         self._futures: dict[str, cf.Future] = {}
         self.seconds = 0.0

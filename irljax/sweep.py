@@ -55,7 +55,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     train_config,
     variants,
 )
-from irljax.precompile import Compiling, Job
+from irljax.precompile import Compiling, Job, check_workers
 from irljax.sharding import (  # noqa: F401
     RUN_AXIS,
     _broadcast,
@@ -174,9 +174,20 @@ def _adapt_args(plan: Plan, new, theta_prev):
     return args_for
 
 
+def _pretrain_path(plan: Plan) -> pathlib.Path:
+    return plan.out / f"pretrain{plan.tag}"
+
+
 def _chunk_path(plan: Plan):
     chunk_dir = plan.out / f"chunks{plan.tag}"
     return lambda i: chunk_dir / f"chunk_{i:05d}"
+
+
+def _chunks_on_disk(plan: Plan) -> tuple[int, int]:
+    """(adaptation chunks of the sweep, how many of them are saved)."""
+    chunk_path = _chunk_path(plan)
+    n_chunks = math.ceil(plan.index["method"].size / plan.chunk_size)
+    return n_chunks, sum(exists(chunk_path(i)) for i in range(n_chunks))
 
 
 def _single_args(plan: Plan, new, theta_prev):
@@ -199,14 +210,14 @@ def _compile_jobs(ready: _Ready, programs: Programs, measure_latency: bool) -> l
     rows = len(plan.suite.profiles) * plan.suite.changes
     theta = _broadcast(init_policy_shapes(plan.cfg), rows)  # stands in for pretraining's
     jobs = []
-    if not exists(plan.out / f"pretrain{plan.tag}"):
+    if not exists(_pretrain_path(plan)):
         chunk = pretrain_chunk(plan)
         n = np.unique(plan.index["pc"]).size
         args = _pretrain_args(plan, ready.prev)(np.arange(chunk) % n)
         jobs.append(Job("sweep_pretrain", programs.pretrain, put_sharded(args, plan.mesh)))
-    n_runs = plan.index["method"].size
-    chunk_path = _chunk_path(plan)
-    if not all(exists(chunk_path(i)) for i in range(math.ceil(n_runs / plan.chunk_size))):
+    n_chunks, done = _chunks_on_disk(plan)
+    if done < n_chunks:
+        n_runs = plan.index["method"].size
         args = _adapt_args(plan, ready.new, theta)(np.arange(plan.chunk_size) % n_runs)
         jobs.append(Job("sweep_adapt", programs.adapt, put_sharded(args, plan.mesh)))
     if measure_latency:
@@ -222,7 +233,7 @@ def _pretrain(plan: Plan, prev, progress: bool, fn=None):
     suite, c = plan.suite, plan.suite.changes
     rows = len(suite.profiles) * c
     needed = np.unique(plan.index["pc"])
-    path = plan.out / f"pretrain{plan.tag}"
+    path = _pretrain_path(plan)
     if exists(path):
         pre = load_tree(path, "pretrained policies")
         want = jax.tree.map(lambda x: (rows,) + tuple(x.shape), init_policy_shapes(plan.cfg))
@@ -289,8 +300,7 @@ def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
         return {k: getattr(met, k) for k in RESULT_FIELDS}
 
     chunk_path = _chunk_path(plan)
-    n_chunks = math.ceil(n_runs / plan.chunk_size)
-    done = sum(exists(chunk_path(i)) for i in range(n_chunks))
+    n_chunks, done = _chunks_on_disk(plan)
     bar = _progress(n_chunks, plan.suite.name, progress, initial=done)
     outs, computed, seconds = _chunked(
         fn_select,
@@ -375,10 +385,7 @@ def run_suites(
     lazily at the first call, one after another)."""
     if len(suites) != len(outs):
         raise ValueError(f"{len(suites)} suites but {len(outs)} output folders")
-    if compile_workers is not None and compile_workers < 0:
-        raise ValueError(
-            f"compile_workers must be >= 0 (0 = compile lazily), not {compile_workers}"
-        )
+    check_workers(compile_workers)  # before any folder is written
     ready = [
         _prepare(
             s,

@@ -1,4 +1,6 @@
+import collections
 import os
+import threading
 
 import pytest
 
@@ -21,3 +23,40 @@ def small_suite(request):
         return get_suite(name, **{**sizes, **changed})
 
     return build
+
+
+PROGRAMS = ("jit(sweep_pretrain)", "jit(sweep_adapt)", "jit(single_run)")
+
+
+class Compiles:
+    """Backend compiles of the sweep's programs while active (jax.monitoring): how many
+    per program (``names``), in which order, and on which threads (names up to ``_``)."""
+
+    PROGRAMS = PROGRAMS
+
+    def __enter__(self):
+        from jax import monitoring
+
+        self.names = collections.Counter()
+        self.order = []
+        self.threads = set()
+        monitoring.register_event_duration_secs_listener(self._hear)
+        return self
+
+    def _hear(self, event, duration, **kw):
+        name = kw.get("fun_name", "")
+        if event == "/jax/core/compile/backend_compile_duration" and name in PROGRAMS:
+            self.names[name] += 1
+            self.order.append(name)
+            self.threads.add(threading.current_thread().name.split("_")[0])
+
+    def __exit__(self, *exc):
+        from jax import monitoring
+
+        monitoring.unregister_event_duration_listener(self._hear)
+
+
+@pytest.fixture(scope="session")
+def compiles():
+    """``with compiles() as c:`` counts the sweep programs' XLA compiles (:class:`Compiles`)."""
+    return Compiles

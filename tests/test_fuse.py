@@ -4,7 +4,6 @@ writes each suite's files as separate runs do (same numbers, same manifests,
 resumable either way), compiles each program once, and incompatible suites fall back
 to their own programs with a message before anything compiles."""
 
-import collections
 import json
 import shutil
 
@@ -13,7 +12,6 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 import pytest
-from jax import monitoring
 
 import envs
 from envs.base import EnvParamsError
@@ -44,28 +42,8 @@ CLI_ARGS = [
     "--profiles", "public-code,modern", "--lr-grid", "none", "--config", "horizon=5",
     "--chunk-size", str(CHUNK), "--no-latency", "--quiet",
 ]  # fmt: skip
-PROGRAMS = ("jit(sweep_pretrain)", "jit(sweep_adapt)", "jit(single_run)")
 # summary.json's fields of this session (timings, runs computed now), not of the results
 SESSION = ("wall", "seconds", "session", "env_steps_per_second")
-
-
-class Compiles:
-    """Backend compiles of the sweep's programs while active (jax.monitoring)."""
-
-    def __enter__(self):
-        self.names = collections.Counter()
-        self.order = []
-        monitoring.register_event_duration_secs_listener(self._hear)
-        return self
-
-    def _hear(self, event, duration, **kw):
-        name = kw.get("fun_name", "")
-        if event == "/jax/core/compile/backend_compile_duration" and name in PROGRAMS:
-            self.names[name] += 1
-            self.order.append(name)
-
-    def __exit__(self, *exc):
-        monitoring.unregister_event_duration_listener(self._hear)
 
 
 # -- the env: a Type I world in Type III's program ------------------------------
@@ -134,13 +112,13 @@ def test_different_target_windows_do_not_fuse(tmp_path):
 
 
 def test_incompatible_pair_falls_back_before_anything_compiles(
-    tmp_path, capsys, monkeypatch, small_suite
+    tmp_path, capsys, monkeypatch, small_suite, compiles
 ):
     a, b = small_suite("nav-I"), small_suite("nav-III", iterations=2)
     used = []
     # stop short of running: record which programs each suite would run through
     monkeypatch.setattr(sweep, "_execute", lambda ready, programs, *a: used.append(programs))
-    with Compiles() as c:
+    with compiles() as c:
         run_suites(
             [a, b], [tmp_path / "a", tmp_path / "b"], config_overrides=CONFIG, compile_workers=0
         )
@@ -153,7 +131,7 @@ def test_incompatible_pair_falls_back_before_anything_compiles(
 
 
 def test_a_single_suite_runs_its_own_programs_without_a_message(
-    tmp_path, capsys, monkeypatch, small_suite
+    tmp_path, capsys, monkeypatch, small_suite, compiles
 ):
     plan = plan_suite(get_suite("nav-I"), tmp_path / "p", None, None, {}, None, None)
     for fuse in (True, False):
@@ -166,7 +144,7 @@ def test_a_single_suite_runs_its_own_programs_without_a_message(
 
     # run_suite is run_suites of one suite: stop short of running, as above
     monkeypatch.setattr(sweep, "_execute", execute)
-    with Compiles() as c:
+    with compiles() as c:
         res = run_suite(
             small_suite("nav-I"), tmp_path / "a", config_overrides=CONFIG, compile_workers=0
         )
@@ -180,11 +158,11 @@ def test_a_single_suite_runs_its_own_programs_without_a_message(
 
 # -- the fused run against separate runs ------------------------------------------
 @pytest.fixture(scope="module")
-def fused_and_separate(tmp_path_factory, small_suite):
+def fused_and_separate(tmp_path_factory, small_suite, compiles):
     from irljax.cli import main
 
     root = tmp_path_factory.mktemp("fuse")
-    with Compiles() as sep:
+    with compiles() as sep:
         for s in map(small_suite, NAV):
             run_suite(
                 s,
@@ -196,7 +174,7 @@ def fused_and_separate(tmp_path_factory, small_suite):
             )
     mp = pytest.MonkeyPatch()
     mp.setenv("IRLJAX_NO_CACHE", "1")  # count compiles, not persistent-cache hits
-    with Compiles() as fus:
+    with compiles() as fus:
         assert main(["run", "nav-I", "nav-III", "--out", str(root / "fused")] + CLI_ARGS) == 0
     mp.undo()
     return root, sep.names, fus.names

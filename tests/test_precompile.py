@@ -2,13 +2,9 @@
 they compile on the pool's threads, the sweep then runs them without compiling again,
 and it writes the same bits as a sweep that compiles each program lazily."""
 
-import collections
-import threading
-
 import jax
 import numpy as np
 import pytest
-from jax import monitoring
 
 from irljax import precompile, sweep
 from irljax.sweep import load_tree, run_suites
@@ -24,31 +20,10 @@ SMALL = dict(
     lr_grid=(),
 )
 CONFIG = {"horizon": 5}
-PROGRAMS = ("jit(sweep_pretrain)", "jit(sweep_adapt)", "jit(single_run)")
-
-
-class Compiles:
-    """Backend compiles of the sweep's programs while active: how many per program, and
-    on which threads."""
-
-    def __enter__(self):
-        self.names = collections.Counter()
-        self.threads = set()
-        monitoring.register_event_duration_secs_listener(self._hear)
-        return self
-
-    def _hear(self, event, duration, **kw):
-        name = kw.get("fun_name", "")
-        if event == "/jax/core/compile/backend_compile_duration" and name in PROGRAMS:
-            self.names[name] += 1
-            self.threads.add(threading.current_thread().name.split("_")[0])
-
-    def __exit__(self, *exc):
-        monitoring.unregister_event_duration_listener(self._hear)
 
 
 @pytest.fixture(scope="module")
-def lazy_and_ahead(tmp_path_factory, small_suite):
+def lazy_and_ahead(tmp_path_factory, small_suite, compiles):
     root = tmp_path_factory.mktemp("precompile")
     cache = jax.config.jax_compilation_cache_dir
     jax.config.update("jax_compilation_cache_dir", None)  # count compiles, not cache hits
@@ -59,7 +34,7 @@ def lazy_and_ahead(tmp_path_factory, small_suite):
     # any suite computes, so the groups do not differ in what overlaps their compile)
     modes = (("ahead", 2, True, suites), ("lazy", 0, False, suites[:1]))
     for mode, workers, latency, some in modes:
-        with Compiles() as c:
+        with compiles() as c:
             run_suites(
                 some,
                 [root / mode / s.name for s in some],
@@ -73,9 +48,9 @@ def lazy_and_ahead(tmp_path_factory, small_suite):
     return root, runs
 
 
-def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead):
+def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead, compiles):
     _, runs = lazy_and_ahead
-    assert dict(runs["ahead"].names) == {p: 2 for p in PROGRAMS}  # not again at the call
+    assert dict(runs["ahead"].names) == {p: 2 for p in compiles.PROGRAMS}  # not again at the call
     assert runs["ahead"].threads == {precompile.THREAD_PREFIX}
     assert dict(runs["lazy"].names) == {"jit(sweep_pretrain)": 1, "jit(sweep_adapt)": 1}
     assert runs["lazy"].threads == {"MainThread"}

@@ -9,27 +9,27 @@ import numpy as np
 import pytest
 
 from irljax.sequence_run import SequenceSpec, run_sequence
-from irljax.suites import get_suite
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import sequence_divergence  # noqa: E402
 
+SMALL = dict(
+    changes=1,
+    seeds=2,
+    iterations=3,
+    pretrain_iterations=2,
+    batch_episodes=2,
+    methods=("pretrained", "proposed"),
+    profiles=("public-code",),
+    lr_grid=(),
+)
+
 
 @pytest.mark.slow  # a benchmark script's check (about a minute of compiles on CPU)
-def test_replay_gives_the_sequence_runs_returns(tmp_path):
-    suite = get_suite(
-        "nav-I",
-        changes=1,
-        seeds=2,
-        iterations=3,
-        pretrain_iterations=2,
-        batch_episodes=2,
-        methods=("pretrained", "proposed"),
-        profiles=("public-code",),
-        lr_grid=(),
-    )
+def test_replay_gives_the_sequence_runs_returns(tmp_path, small_suite):
+    suite = small_suite("nav-I")
     config = {"horizon": 8}
     res = run_sequence(
         suite, SequenceSpec(n_changes=3), tmp_path / "s", config_overrides=config, progress=False
