@@ -202,33 +202,47 @@ def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 
 
+_HELD: dict[str, list] = {}  # lock file -> [open file, depth]: the folders this process holds
+
+
 class _lock:
-    """An exclusive lock file: a second writer on the same folder stops at once."""
+    """An exclusive lock file: a second writer on the same folder stops at once. Re-entrant
+    within one process (a sweep holds its folders' locks from planning to the last file;
+    each suite's own phase takes it again)."""
 
     def __init__(self, out: pathlib.Path):
-        self.path = out / ".lock"
-        self.fd = None
+        self.path = pathlib.Path(out) / ".lock"
+        self.key = None
 
     def __enter__(self):
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.fd = open(self.path, "a")  # noqa: SIM115
+        self.key = str(self.path.resolve())
+        if self.key in _HELD:
+            _HELD[self.key][1] += 1
+            return self
+        fd = open(self.path, "a")  # noqa: SIM115
         try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as e:
-            self.fd.close()
+            fd.close()
             raise CheckpointError(
                 f"{self.path.parent} is being written by another irljax process; wait for "
                 "it to finish or choose another --out folder"
             ) from e
+        _HELD[self.key] = [fd, 1]
         return self
 
     def __exit__(self, *exc):
         import fcntl
 
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        self.fd.close()
+        held = _HELD[self.key]
+        held[1] -= 1
+        if held[1] == 0:
+            del _HELD[self.key]
+            fcntl.flock(held[0], fcntl.LOCK_UN)
+            held[0].close()
 
 
 def tidy_frame(plan, gathered):

@@ -22,6 +22,7 @@ adaptation program between them), each suite writing the files it writes alone.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -386,6 +387,45 @@ def run_suites(
     if len(suites) != len(outs):
         raise ValueError(f"{len(suites)} suites but {len(outs)} output folders")
     check_workers(compile_workers)  # before any folder is written
+    folders = [pathlib.Path(o).resolve() for o in outs]
+    if len(set(folders)) != len(folders):
+        raise ValueError(f"two suites write into one folder: {[str(o) for o in outs]}")
+    with contextlib.ExitStack() as locks:
+        # every folder locked before its manifest is checked or written and before
+        # anything compiles: a second writer stops at once, not after the compiles
+        for o in folders:
+            locks.enter_context(_lock(o))
+        return _run_locked(
+            suites,
+            outs,
+            fuse,
+            chunk_size,
+            method_overrides,
+            config_overrides,
+            changes_subset,
+            progress,
+            measure_latency,
+            devices,
+            env_overrides,
+            compile_workers,
+        )
+
+
+def _run_locked(
+    suites,
+    outs,
+    fuse,
+    chunk_size,
+    method_overrides,
+    config_overrides,
+    changes_subset,
+    progress,
+    measure_latency,
+    devices,
+    env_overrides,
+    compile_workers,
+) -> list[SuiteResult]:
+    """:func:`run_suites` once its folders are locked."""
     ready = [
         _prepare(
             s,
@@ -522,6 +562,23 @@ def _execute(
     )
 
 
+def profile_lr(plan) -> dict[str, float]:
+    """Each profile's step size as this plan runs it (a method override included):
+    ``summary.json``'s ``profile_lr``."""
+    return {
+        p: float(
+            P.method_values(
+                P.get_profile(p, plan.suite.suite_kind),
+                plan.suite.name,
+                "pretrained",
+                plan.suite.suite_kind,
+                **(plan.method_overrides or {}),
+            )["lr"]
+        )
+        for p in plan.suite.profiles
+    }
+
+
 def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall) -> dict:
     cfg = plan.cfg
     horizon = cfg.horizon or make_env(cfg.env).horizon
@@ -535,18 +592,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     summary = {
         "suite": plan.suite.name,
         "profiles": list(plan.suite.profiles),
-        "profile_lr": {
-            p: float(
-                P.method_values(
-                    P.get_profile(p, plan.suite.suite_kind),
-                    plan.suite.name,
-                    "pretrained",
-                    plan.suite.suite_kind,
-                    **(plan.method_overrides or {}),
-                )["lr"]
-            )
-            for p in plan.suite.profiles
-        },
+        "profile_lr": profile_lr(plan),
         "variants": len(plan.variants),
         "runs": int(plan.index["method"].size),
         "chunks": int(math.ceil(plan.index["method"].size / plan.chunk_size)),

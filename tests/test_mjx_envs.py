@@ -96,7 +96,11 @@ def test_registry_lists_mjx_envs_without_importing_mujoco():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.mark.parametrize("name", MJX_ENVS)
+# reacher-III is reacher-I's target change and reacher-II's physics change together, in
+# the same program: slow (about 15 s of CI)
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n == "reacher-III" else n for n in MJX_ENVS]
+)
 def test_rollout_contract_and_params_change_the_episode(name):
     env = make(name)
     n_obs, n_act, n_frames, dt = SIZES[name]

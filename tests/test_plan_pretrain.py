@@ -2,14 +2,13 @@
 on-policy), and the summary's per-profile lr follows ``--set lr``."""
 
 import dataclasses
-import json
 
 import jax
 import numpy as np
 
+from irljax import sweep
 from irljax.plan import method_table, train_config
 from irljax.suites import get_suite
-from irljax.sweep import run_suite
 from irljax.train import make_pretrain
 
 SMALL = dict(horizon=5)
@@ -92,17 +91,13 @@ def test_on_policy_is_refused_for_the_adaptation_program():
 
 
 def test_summary_profile_lr_follows_a_method_override(tmp_path):
-    suite = _suite(profiles=("paper",))
-    run_suite(
-        suite,
-        tmp_path / "s",
-        method_overrides={"lr": 0.0123},
-        config_overrides=SMALL,
-        progress=False,
-        measure_latency=False,
-    )
-    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
-    assert summary["profile_lr"] == {"paper": 0.0123}
+    # summary.json's profile_lr is sweep.profile_lr of the plan; planned, not run
+    suite = _suite(profiles=("paper", "public-code"))
+    ready = sweep._prepare(suite, tmp_path / "s", None, {"lr": 0.0123}, SMALL, None, None, None)
+    assert sweep.profile_lr(ready.plan) == {"paper": 0.0123, "public-code": 0.0123}
+    plain = sweep._prepare(suite, tmp_path / "t", None, None, SMALL, None, None, None)
+    lrs = sweep.profile_lr(plain.plan)
+    assert set(lrs) == {"paper", "public-code"} and 0.0123 not in lrs.values()
 
 
 def test_target_eval_window_follows_prpg_decay():

@@ -32,15 +32,17 @@ def lazy_and_ahead(tmp_path_factory, small_suite, compiles):
     suites = [small_suite("nav-I"), small_suite("nav-II", iterations=2)]
     # lazy: nav-I alone, the reference for the bits (every program is compiled before
     # any suite computes, so the groups do not differ in what overlaps their compile)
-    modes = (("ahead", 2, True, suites), ("lazy", 0, False, suites[:1]))
-    for mode, workers, latency, some in modes:
+    # (the latency program, single_run, is left out: two compiles, about 20 s on CI; that
+    # it is compiled ahead when asked for is test_resumed_phases_are_not_compiled's)
+    modes = (("ahead", 2, suites), ("lazy", 0, suites[:1]))
+    for mode, workers, some in modes:
         with compiles() as c:
             run_suites(
                 some,
                 [root / mode / s.name for s in some],
                 config_overrides=CONFIG,
                 compile_workers=workers,
-                measure_latency=latency,
+                measure_latency=False,
                 progress=False,
             )
         runs[mode] = c
@@ -48,9 +50,10 @@ def lazy_and_ahead(tmp_path_factory, small_suite, compiles):
     return root, runs
 
 
-def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead, compiles):
+def test_programs_compile_once_on_the_pools_threads(lazy_and_ahead):
     _, runs = lazy_and_ahead
-    assert dict(runs["ahead"].names) == {p: 2 for p in compiles.PROGRAMS}  # not again at the call
+    sweep_programs = ("jit(sweep_pretrain)", "jit(sweep_adapt)")
+    assert dict(runs["ahead"].names) == {p: 2 for p in sweep_programs}  # not again at the call
     assert runs["ahead"].threads == {precompile.THREAD_PREFIX}
     assert dict(runs["lazy"].names) == {"jit(sweep_pretrain)": 1, "jit(sweep_adapt)": 1}
     assert runs["lazy"].threads == {"MainThread"}

@@ -20,6 +20,7 @@ from irljax.sweep import (
     load_tree,
     manifest_for,
     run_suite,
+    run_suites,
     train_config,
 )
 
@@ -50,14 +51,37 @@ def test_importing_the_library_starts_no_backend():
     assert out.returncode == 0 and "ok" in out.stdout, out.stderr
 
 
-def test_second_writer_stops_at_once(tmp_path):
-    """Item 6: a folder being written is locked; a second run fails before computing."""
+def test_second_writer_stops_at_once(tmp_path, compiles):
+    """Item 6: a folder being written is locked; a second run fails before it writes a
+    manifest or compiles anything."""
     out = tmp_path / "nav-I"
     out.mkdir()
-    with _lock(out):
-        with pytest.raises(CheckpointError, match="being written by another"):
+    with _lock(out), _lock(out):  # re-entrant within a process, released at the end
+        pass
+    # another process's lock (this process's own would be re-entered)
+    code = (
+        "import fcntl, sys, time; f = open(sys.argv[1], 'a'); "
+        "fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB); print('held', flush=True); time.sleep(60)"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", code, str(out / ".lock")], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with compiles() as c, pytest.raises(CheckpointError, match="being written by another"):
             run_suite(get_suite("nav-I", **TINY), out, progress=False, measure_latency=False)
-    assert not (out / "runs.csv").exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not c.names  # stopped before any compile
+    assert sorted(p.name for p in out.iterdir()) == [".lock"]  # and before the manifest
+
+
+def test_two_suites_into_one_folder_are_refused(tmp_path):
+    s = get_suite("nav-I", **TINY)
+    with pytest.raises(ValueError, match="two suites write into one folder"):
+        run_suites([s, s], [tmp_path / "a", tmp_path / "a/."], progress=False)
+    assert not (tmp_path / "a").exists()
 
 
 def test_manifest_mismatch_names_the_field(tmp_path):
