@@ -10,6 +10,11 @@ float32 rounding: tests/test_sequence_divergence.py), and records per run and ch
 what the sequence tables do not: the first non-finite iteration, the largest gradient
 norm, the policy's log std (min, max) and the largest absolute weight of the mean head
 after each change. ``--trace CHANGE`` prints every iteration of one change instead.
+``--probe`` adds, per run and change, a fresh batch of the adapted policy on that change's
+world (m episodes, the run's own action mapping): the fraction of action components
+outside the policy's box (clipped by the env, so their noise does not change the
+episode), the spread of the episodes' returns, and the mean distance to the goal at the
+last step.
 """
 
 from __future__ import annotations
@@ -19,14 +24,17 @@ import pathlib
 import tempfile
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
+from irljax.policy import distribution
+from irljax.rollout import action_box, rollout
 from irljax.sequence_plan import SequenceSpec, plan_sequence, run_keys, sequence_params
 from irljax.sequence_run import _pretrain
 from irljax.sharding import _take
 from irljax.suites import get_suite
-from irljax.train import make_adapt
+from irljax.train import make_adapt, make_env, policy_network
 
 
 def main(argv=None) -> int:
@@ -49,6 +57,7 @@ def main(argv=None) -> int:
         metavar="CHANGE",
         help="also print every iteration's metrics of this change (1-based) and stop there",
     )
+    ap.add_argument("--probe", action="store_true", help="also the clipping probe (docstring)")
     a = ap.parse_args(argv)
     kw = dict(profiles=(a.profile,), methods=tuple(a.methods.split(",")), changes=1)
     kw.update(seeds=a.seeds, lr_grid=())
@@ -58,7 +67,7 @@ def main(argv=None) -> int:
     suite = get_suite(a.suite, **kw)
     overrides = {k: float(v) for k, v in (x.split("=", 1) for x in a.set)} or None
     config = {"horizon": a.horizon} if a.horizon else None
-    df = replay(suite, a.n_changes, overrides, config, a.trace)
+    df = replay(suite, a.n_changes, overrides, config, a.trace, a.probe)
     if df is None:
         return 0
     with pd.option_context("display.width", 200, "display.max_rows", 500):
@@ -69,9 +78,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def replay(suite, n_changes: int, method_overrides=None, config_overrides=None, trace=None):
+def replay(
+    suite, n_changes: int, method_overrides=None, config_overrides=None, trace=None, probe=False
+):
     """The per-run, per-change table of ``suite`` run as a sequence of ``n_changes``
-    (None when ``trace`` printed a change's iterations instead)."""
+    (None when ``trace`` printed a change's iterations instead; ``probe``: the clipping
+    probe's columns, see the module docstring)."""
     spec = SequenceSpec(n_changes=n_changes)
     plan = plan_sequence(
         suite,
@@ -91,6 +103,8 @@ def replay(suite, n_changes: int, method_overrides=None, config_overrides=None, 
     # make_sequence: k_adapt, k_eval = split(key); one key per change: split(k_adapt, n)
     k_change = jax.vmap(lambda k: jax.random.split(jax.random.split(k)[0], n_changes))(keys)
     labels = [v.label for v in plan.variants]
+    probe_fn = _make_probe(plan.cfg) if probe else None
+    k_probe = jax.random.split(jax.random.key(12345), n_changes)
     rows = []
     for c in range(n_changes):
         env_c = jax.tree.map(lambda x, c=c: x[:, c + 1], envs_run)  # M_0 was pretraining
@@ -103,6 +117,10 @@ def replay(suite, n_changes: int, method_overrides=None, config_overrides=None, 
         log_std = np.asarray(params["params"]["log_std"])
         head = [k for k in params["params"] if k.startswith("Dense")][-1]
         w = np.abs(np.asarray(params["params"][head]["kernel"])).max(axis=(1, 2))
+        extra = {}
+        if probe_fn is not None:
+            out = probe_fn(k_probe[c], env_c, params, methods)
+            extra = {k: np.asarray(v) for k, v in out.items()}
         for r in range(fin.shape[0]):
             bad = np.flatnonzero(~fin[r])
             rows.append(
@@ -116,9 +134,38 @@ def replay(suite, n_changes: int, method_overrides=None, config_overrides=None, 
                     log_std_min=float(log_std[r].min()),
                     log_std_max=float(log_std[r].max()),
                     head_w_max=float(w[r]),
+                    **{k: float(v[r]) for k, v in extra.items()},
                 )
             )
     return pd.DataFrame(rows)
+
+
+def _make_probe(cfg):
+    """``(key, env_params, net_params, methods) -> dict`` over runs: the clipping probe."""
+    env = make_env(cfg.env)
+    horizon = cfg.horizon or env.horizon
+    net = policy_network(cfg, env)
+    m = cfg.batch_episodes
+
+    def one(key, env_params, net_params, method):
+        def policy_fn(p, obs):
+            return distribution(net, p, obs, method.tanh_mean)
+
+        b = rollout(env, policy_fn, key, env_params, net_params, False, m, horizon,
+                    method.normalize_actions)  # fmt: skip
+        low, high = action_box(env, method.normalize_actions)
+        outside = ((b.actions < low) | (b.actions > high)).astype(jnp.float32)
+        alive = b.mask[..., None]
+        returns = (b.rewards * b.mask).sum(-1)
+        # observation = position on navigation worlds; the last step's distance to goal
+        last = b.obs[:, -1, :2]
+        return dict(
+            clipped_frac=(outside * alive).sum() / (alive.sum() * outside.shape[-1]),
+            return_std=returns.std(),
+            final_dist=jnp.linalg.norm(last - env_params.goal, axis=-1).mean(),
+        )
+
+    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0)))
 
 
 def _print_trace(met, labels, idx) -> None:

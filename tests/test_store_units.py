@@ -3,6 +3,8 @@ plan: checksums, the manifest, the lock, the tidy table and the summary's sessio
 What ``make mutate`` runs store.py's mutants against (no training, no sweep)."""
 
 import json
+import subprocess
+import sys
 import types
 
 import numpy as np
@@ -132,15 +134,27 @@ def test_recorded_chunk_size(tmp_path):
 
 
 # -- the lock -----------------------------------------------------------------------
-def test_lock_is_exclusive_and_released(tmp_path):
+def _other_process_locks(path) -> bool:
+    """Whether another process can take the lock file ``path`` now."""
+    code = (
+        "import fcntl, sys; f = open(sys.argv[1], 'a')\n"
+        "try:\n    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB); print('took')\n"
+        "except OSError:\n    print('busy')"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
+    return out.stdout.strip() == "took"
+
+
+def test_lock_is_exclusive_re_entrant_and_released(tmp_path):
     out = tmp_path / "new" / "folder"
     with S._lock(out):
         assert (out / ".lock").exists()
-        with pytest.raises(S.CheckpointError, match="being written by another"):
-            with S._lock(out):
-                pass
-    with S._lock(out):  # released on exit
-        pass
+        assert not _other_process_locks(out / ".lock")  # exclusive between processes
+        with S._lock(out / "." / ""):  # the same folder again, in this process: re-entered
+            assert not _other_process_locks(out / ".lock")
+        assert not _other_process_locks(out / ".lock")  # the outer hold remains
+    assert _other_process_locks(out / ".lock")  # released on the last exit
+    assert not S._HELD
 
 
 # -- outputs --------------------------------------------------------------------------
