@@ -236,19 +236,19 @@ def run_sequence(
     envs_ps = sequence_params(plan.suite, plan.n_envs, plan.env_overrides)
     env = make_env(plan.suite.env)
     env.validate(envs_ps, batch_dims=2)  # clear errors before anything is compiled
-    manifest = check_or_write_manifest(
-        plan.out,
-        manifest_for(
-            plan.suite,
-            _Recorded(plan.cfg, plan.spec),
-            plan.method_overrides,
-            plan.chunk_size,
-            plan.env_overrides,
-        ),
-    )
-    require_chunk_size(plan.out, manifest, plan.chunk_size)
-    t0 = time.time()
-    with _lock(plan.out):
+    with _lock(plan.out):  # a second writer stops before the manifest and any compile
+        manifest = check_or_write_manifest(
+            plan.out,
+            manifest_for(
+                plan.suite,
+                _Recorded(plan.cfg, plan.spec),
+                plan.method_overrides,
+                plan.chunk_size,
+                plan.env_overrides,
+            ),
+        )
+        require_chunk_size(plan.out, manifest, plan.chunk_size)
+        t0 = time.time()
         envs_host = jax.tree.map(np.asarray, envs_ps)
         theta, pre_returns = _pretrain(plan, envs_host, progress)
         gathered, computed, seconds = _run(plan, envs_host, theta, progress)
