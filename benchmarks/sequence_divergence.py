@@ -13,8 +13,8 @@ after each change. ``--trace CHANGE`` prints every iteration of one change inste
 ``--probe`` adds, per run and change, a fresh batch of the adapted policy on that change's
 world (m episodes, the run's own action mapping): the fraction of action components
 outside the policy's box (clipped by the env, so their noise does not change the
-episode), the spread of the episodes' returns, and the mean distance to the goal at the
-last step.
+episode), the spread of the episodes' returns, and (navigation) the mean distance to the
+goal at the start of the last step.
 """
 
 from __future__ import annotations
@@ -157,12 +157,17 @@ def _make_probe(cfg):
         outside = ((b.actions < low) | (b.actions > high)).astype(jnp.float32)
         alive = b.mask[..., None]
         returns = (b.rewards * b.mask).sum(-1)
-        # observation = position on navigation worlds; the last step's distance to goal
-        last = b.obs[:, -1, :2]
+        # navigation worlds only (observation = position): the distance to the goal at
+        # the last step's start (obs is the observation before each step; an episode
+        # that ended early is frozen at its end)
+        if hasattr(env_params, "goal"):
+            dist = jnp.linalg.norm(b.obs[:, -1, :2] - env_params.goal, axis=-1).mean()
+        else:
+            dist = jnp.float32(jnp.nan)
         return dict(
             clipped_frac=(outside * alive).sum() / (alive.sum() * outside.shape[-1]),
             return_std=returns.std(),
-            final_dist=jnp.linalg.norm(last - env_params.goal, axis=-1).mean(),
+            final_dist=dist,
         )
 
     return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0)))

@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import pathlib
+import threading
 
 import jax
 import numpy as np
@@ -202,47 +203,59 @@ def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 
 
-_HELD: dict[str, list] = {}  # lock file -> [open file, depth]: the folders this process holds
+# lock file -> [open file, depth, owner]: the folders this process holds, and who holds them
+_HELD: dict[str, list] = {}
+_HELD_GUARD = threading.Lock()
 
 
 class _lock:
     """An exclusive lock file: a second writer on the same folder stops at once. Re-entrant
-    within one process (a sweep holds its folders' locks from planning to the last file;
-    each suite's own phase takes it again)."""
+    for the thread of the process that holds it (a sweep holds its folders' locks from
+    planning to the last file; each suite's own phase takes it again); another thread or
+    a forked child is a second writer."""
 
     def __init__(self, out: pathlib.Path):
         self.path = pathlib.Path(out) / ".lock"
         self.key = None
+
+    def _busy(self) -> CheckpointError:
+        return CheckpointError(
+            f"{self.path.parent} is being written by another irljax process; wait for "
+            "it to finish or choose another --out folder"
+        )
 
     def __enter__(self):
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.key = str(self.path.resolve())
-        if self.key in _HELD:
-            _HELD[self.key][1] += 1
-            return self
-        fd = open(self.path, "a")  # noqa: SIM115
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as e:
-            fd.close()
-            raise CheckpointError(
-                f"{self.path.parent} is being written by another irljax process; wait for "
-                "it to finish or choose another --out folder"
-            ) from e
-        _HELD[self.key] = [fd, 1]
+        owner = (os.getpid(), threading.get_ident())
+        with _HELD_GUARD:
+            held = _HELD.get(self.key)
+            if held is not None:
+                if held[2] != owner:
+                    raise self._busy()
+                held[1] += 1
+                return self
+            fd = open(self.path, "a")  # noqa: SIM115
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as e:
+                fd.close()
+                raise self._busy() from e
+            _HELD[self.key] = [fd, 1, owner]
         return self
 
     def __exit__(self, *exc):
         import fcntl
 
-        held = _HELD[self.key]
-        held[1] -= 1
-        if held[1] == 0:
-            del _HELD[self.key]
-            fcntl.flock(held[0], fcntl.LOCK_UN)
-            held[0].close()
+        with _HELD_GUARD:
+            held = _HELD[self.key]
+            held[1] -= 1
+            if held[1] == 0:
+                del _HELD[self.key]
+                fcntl.flock(held[0], fcntl.LOCK_UN)
+                held[0].close()
 
 
 def tidy_frame(plan, gathered):

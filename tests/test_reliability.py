@@ -77,10 +77,11 @@ def test_second_writer_stops_at_once(tmp_path, compiles):
     assert sorted(p.name for p in out.iterdir()) == [".lock"]  # and before the manifest
 
 
-def test_two_suites_into_one_folder_are_refused(tmp_path):
+def test_two_suites_into_one_folder_are_refused(tmp_path, monkeypatch):
     s = get_suite("nav-I", **TINY)
+    monkeypatch.chdir(tmp_path)  # a relative and an absolute name of one folder
     with pytest.raises(ValueError, match="two suites write into one folder"):
-        run_suites([s, s], [tmp_path / "a", tmp_path / "a/."], progress=False)
+        run_suites([s, s], ["a", tmp_path / "a"], progress=False)
     assert not (tmp_path / "a").exists()
 
 

@@ -70,13 +70,15 @@ def test_probe_sees_a_saturated_policy_clip_and_a_wide_one_explore(small_suite):
 
     stack = lambda *xs: jax.tree.map(lambda *v: jnp.stack(v), *xs)  # noqa: E731
     env_params = envs.make("nav-I").default_params()
+    raw = method.replace(normalize_actions=jnp.float32(0.0))  # the env's box, [-0.1, 0.1]
     out = sequence_divergence._make_probe(cfg)(
         jax.random.key(1),
-        stack(env_params, env_params),
-        stack(with_mean(50.0, 0.0), with_mean(0.0, 0.0)),
-        stack(method, method),
+        stack(env_params, env_params, env_params),
+        stack(with_mean(50.0, 0.0), with_mean(0.0, 0.0), with_mean(0.0, 0.0)),
+        stack(method, method, raw),
     )
     clipped, spread = np.asarray(out["clipped_frac"]), np.asarray(out["return_std"])
     assert clipped[0] == 1.0 and spread[0] < 1e-5
     assert 0.1 < clipped[1] < 0.6 and spread[1] > 1e-3  # P(|N(0,1)| > 1) = 0.32
+    assert clipped[2] > 0.8  # P(|N(0,1)| > 0.1) = 0.92
     assert np.isfinite(np.asarray(out["final_dist"])).all()

@@ -5,6 +5,7 @@ What ``make mutate`` runs store.py's mutants against (no training, no sweep)."""
 import json
 import subprocess
 import sys
+import threading
 import types
 
 import numpy as np
@@ -153,6 +154,19 @@ def test_lock_is_exclusive_re_entrant_and_released(tmp_path):
         with S._lock(out / "." / ""):  # the same folder again, in this process: re-entered
             assert not _other_process_locks(out / ".lock")
         assert not _other_process_locks(out / ".lock")  # the outer hold remains
+        errors = []  # another thread of this process is a second writer too
+
+        def other_thread():
+            try:
+                with S._lock(out):
+                    pass
+            except S.CheckpointError as e:
+                errors.append(e)
+
+        t = threading.Thread(target=other_thread)
+        t.start()
+        t.join()
+        assert len(errors) == 1 and "being written by another" in str(errors[0])
     assert _other_process_locks(out / ".lock")  # released on the last exit
     assert not S._HELD
 
