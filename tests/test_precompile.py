@@ -32,8 +32,8 @@ def lazy_and_ahead(tmp_path_factory, small_suite, compiles):
     suites = [small_suite("nav-I"), small_suite("nav-II", iterations=2)]
     # lazy: nav-I alone, the reference for the bits (every program is compiled before
     # any suite computes, so the groups do not differ in what overlaps their compile)
-    # (the latency program, single_run, is left out: two compiles, about 20 s on CI; that
-    # it is compiled ahead when asked for is test_resumed_phases_are_not_compiled's)
+    # (the latency program, single_run, is left out: two compiles, about 20 s on CI;
+    # test_latency_program_is_compiled_ahead_and_reused, slow, has it)
     modes = (("ahead", 2, suites), ("lazy", 0, suites[:1]))
     for mode, workers, some in modes:
         with compiles() as c:
@@ -100,3 +100,23 @@ def test_a_program_that_fails_ahead_is_reported_and_left_to_its_call(capsys):
     out = capsys.readouterr().out
     assert "broken failed to compile ahead (RuntimeError: cannot lower)" in out
     assert c.failed == ["broken#0"] and "2 programs ready" in out
+
+
+@pytest.mark.slow  # three compiles, about 30 s on CI
+def test_latency_program_is_compiled_ahead_and_reused(tmp_path, small_suite, compiles):
+    cache = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", None)  # count compiles, not cache hits
+    try:
+        with compiles() as c:
+            run_suites(
+                [small_suite("nav-I")],
+                [tmp_path / "nav-I"],
+                config_overrides=CONFIG,
+                compile_workers=2,
+                measure_latency=True,
+                progress=False,
+            )
+    finally:
+        jax.config.update("jax_compilation_cache_dir", cache)
+    assert dict(c.names) == {p: 1 for p in compiles.PROGRAMS}  # single_run not again
+    assert c.threads == {precompile.THREAD_PREFIX}
