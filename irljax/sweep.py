@@ -390,77 +390,46 @@ def run_suites(
     folders = [pathlib.Path(o).resolve() for o in outs]
     if len(set(folders)) != len(folders):
         raise ValueError(f"two suites write into one folder: {[str(o) for o in outs]}")
-    with contextlib.ExitStack() as locks:
+    with contextlib.ExitStack() as held:
         # every folder locked before its manifest is checked or written and before
         # anything compiles: a second writer stops at once, not after the compiles
         for o in folders:
-            locks.enter_context(_lock(o))
-        return _run_locked(
-            suites,
-            outs,
-            fuse,
-            chunk_size,
-            method_overrides,
-            config_overrides,
-            changes_subset,
-            progress,
-            measure_latency,
-            devices,
-            env_overrides,
-            compile_workers,
+            held.enter_context(_lock(o))
+        ready = [
+            _prepare(
+                s,
+                o,
+                chunk_size,
+                method_overrides,
+                config_overrides,
+                changes_subset,
+                devices,
+                env_overrides,
+            )
+            for s, o in zip(suites, outs, strict=True)
+        ]
+        groups = fuse_groups([r.plan for r in ready], fuse)
+        for g in groups:
+            for i in g.members:
+                ready[i] = ready[i].embedded(g.env)  # env errors here, before any compile
+        for g in groups:
+            if g.message and jax.process_index() == 0:
+                print(g.message, flush=True)
+        results: list[SuiteResult | None] = [None] * len(ready)
+        programs = [programs_for(ready[g.members[0]].plan, g.env) for g in groups]
+        jobs = []
+        if compile_workers != 0:
+            for g, p in zip(groups, programs, strict=True):
+                jobs += [j for i in g.members for j in _compile_jobs(ready[i], p, measure_latency)]
+        # closed (its pool shut down) before the folders are unlocked
+        compiling = held.enter_context(
+            contextlib.closing(Compiling(jobs, compile_workers, progress))
         )
-
-
-def _run_locked(
-    suites,
-    outs,
-    fuse,
-    chunk_size,
-    method_overrides,
-    config_overrides,
-    changes_subset,
-    progress,
-    measure_latency,
-    devices,
-    env_overrides,
-    compile_workers,
-) -> list[SuiteResult]:
-    """:func:`run_suites` once its folders are locked."""
-    ready = [
-        _prepare(
-            s,
-            o,
-            chunk_size,
-            method_overrides,
-            config_overrides,
-            changes_subset,
-            devices,
-            env_overrides,
-        )
-        for s, o in zip(suites, outs, strict=True)
-    ]
-    groups = fuse_groups([r.plan for r in ready], fuse)
-    for g in groups:
-        for i in g.members:
-            ready[i] = ready[i].embedded(g.env)  # env errors here, before any compile
-    for g in groups:
-        if g.message and jax.process_index() == 0:
-            print(g.message, flush=True)
-    results: list[SuiteResult | None] = [None] * len(ready)
-    programs = [programs_for(ready[g.members[0]].plan, g.env) for g in groups]
-    jobs = []
-    if compile_workers != 0:
-        for g, p in zip(groups, programs, strict=True):
-            jobs += [j for i in g.members for j in _compile_jobs(ready[i], p, measure_latency)]
-    compiling = Compiling(jobs, compile_workers, progress)
-    del jobs  # the first chunks' device arguments
-    try:
+        del jobs  # the first chunks' device arguments
         compile_seconds = compiling.wait()
         for g, p in zip(groups, programs, strict=True):
             for i in g.members:
                 results[i] = _execute(ready[i], p, progress, measure_latency, compile_seconds)
-    finally:
-        compiling.close()
     return results
 
 
