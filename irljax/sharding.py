@@ -65,27 +65,57 @@ def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, 
     """Run ``fn`` over ``n`` items in chunks of ``chunk`` (the last one padded), resuming
     chunks whose checkpoint exists. ``args_for(sel)`` builds the host arguments of the
     item indices ``sel``; outputs come back as host trees trimmed to the real items.
-    Returns (list of per-chunk host outputs, items computed in this call, seconds)."""
+
+    One chunk deep pipeline: chunk i+1 is dispatched before chunk i is fetched and
+    written, so the device computes while the host copies and checkpoints (no host sync
+    between chunks). Chunk i is written before any error of chunk i+1 is raised (one at
+    dispatch or one that surfaces at its fetch), so a failure never loses a finished
+    chunk. Returns (list of per-chunk host outputs, items computed in this call, seconds:
+    the wall time from the first dispatch to the last fetch, less resumed chunks' loads
+    and the writes that overlapped no computing chunk)."""
     outs, computed, seconds = [], 0, 0.0
+    pending = None  # (index, real items, path, device outputs, dispatch time)
+
+    def finish():
+        nonlocal pending, computed, seconds
+        i, k, path, dev, t0 = pending
+        pending = None
+        res = jax.tree.map(lambda x: np.asarray(x)[:k], to_host(dev))
+        fetched = time.time()
+        seconds += fetched - t0
+        computed += k
+        outs[i] = res
+        if path is not None:
+            save_tree(path, res)
+        if bar is not None:
+            bar.update(1)
+        return fetched
+
     for i, lo in enumerate(range(0, n, chunk)):
         hi = min(lo + chunk, n)
+        outs.append(None)
         path = path_for(i) if path_for else None
         if path is not None and exists(path):
+            if pending is not None:
+                finish()
             res = load_tree(path, f"chunk {i}")
             if check:
                 check(i, res, hi - lo)
-        else:
-            sel = np.arange(lo, lo + chunk) % n
-            t0 = time.time()
-            res = to_host(fn(*put_sharded(args_for(sel), mesh)))
-            seconds += time.time() - t0
-            res = jax.tree.map(lambda x, k=hi - lo: np.asarray(x)[:k], res)
-            computed += hi - lo
-            if path is not None:
-                save_tree(path, res)
-            if bar is not None:
-                bar.update(1)
-        outs.append(res)
+            outs[i] = res
+            continue
+        sel = np.arange(lo, lo + chunk) % n
+        t0 = time.time()
+        try:
+            dev = fn(*put_sharded(args_for(sel), mesh))
+        except BaseException:
+            if pending is not None:
+                finish()  # keep the finished chunk, then raise this one's error
+            raise
+        if pending is not None:
+            t0 = finish()  # it computes from the previous chunk's fetch on (the write overlaps)
+        pending = (i, hi - lo, path, dev, t0)
+    if pending is not None:
+        finish()
     return outs, computed, seconds
 
 

@@ -12,6 +12,7 @@ Folder layout of one suite::
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -203,7 +204,7 @@ def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 
 
-# lock file -> [open file, depth, owner]: the folders this process holds, and who holds them
+# lock file -> [open file, depth, owner, made the folder]: the folders this process holds, and who holds them
 _HELD: dict[str, list] = {}
 _HELD_GUARD = threading.Lock()
 
@@ -212,7 +213,9 @@ class _lock:
     """An exclusive lock file: a second writer on the same folder stops at once. Re-entrant
     for the thread of the process that holds it (a sweep holds its folders' locks from
     planning to the last file; each suite's own phase takes it again); another thread or
-    a forked child is a second writer."""
+    a forked child is a second writer. The last exit removes the lock file (while still
+    holding it) and the folder too when this lock made it and nothing else was written,
+    so a run that fails before its first file leaves nothing behind."""
 
     def __init__(self, out: pathlib.Path):
         self.path = pathlib.Path(out) / ".lock"
@@ -227,6 +230,7 @@ class _lock:
     def __enter__(self):
         import fcntl
 
+        made = not self.path.parent.exists()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.key = str(self.path.resolve())
         owner = (os.getpid(), threading.get_ident())
@@ -243,7 +247,7 @@ class _lock:
             except OSError as e:
                 fd.close()
                 raise self._busy() from e
-            _HELD[self.key] = [fd, 1, owner]
+            _HELD[self.key] = [fd, 1, owner, made]
         return self
 
     def __exit__(self, *exc):
@@ -254,8 +258,12 @@ class _lock:
             held[1] -= 1
             if held[1] == 0:
                 del _HELD[self.key]
+                self.path.unlink(missing_ok=True)
                 fcntl.flock(held[0], fcntl.LOCK_UN)
                 held[0].close()
+                if held[3]:
+                    with contextlib.suppress(OSError):
+                        self.path.parent.rmdir()  # only if empty
 
 
 def tidy_frame(plan, gathered):

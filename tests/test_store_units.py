@@ -167,8 +167,17 @@ def test_lock_is_exclusive_re_entrant_and_released(tmp_path):
         t.start()
         t.join()
         assert len(errors) == 1 and "being written by another" in str(errors[0])
-    assert _other_process_locks(out / ".lock")  # released on the last exit
-    assert not S._HELD
+    assert not S._HELD  # released on the last exit,
+    assert not out.exists()  # and the folder it made, with nothing written, is gone
+    assert (tmp_path / "new").is_dir()  # (only the folder itself)
+    with S._lock(out):
+        (out / "runs.csv").write_text("kept")
+        assert not _other_process_locks(out / ".lock")
+    assert sorted(p.name for p in out.iterdir()) == ["runs.csv"]  # what was written stays
+    (out / "runs.csv").unlink()
+    with S._lock(out):
+        pass
+    assert out.is_dir() and not any(out.iterdir())  # a folder it did not make stays
 
 
 # -- outputs --------------------------------------------------------------------------

@@ -1,0 +1,73 @@
+"""The chunk loop (``irljax.sharding._chunked``): one chunk in flight while the previous
+one is fetched and written, results in order, no finished chunk lost on a failure."""
+
+import numpy as np
+import pytest
+
+import irljax.sharding as SH
+from irljax.store import exists, save_tree
+
+
+@pytest.fixture
+def loop(monkeypatch):
+    """The chunk loop on a toy program, with every dispatch and fetch logged."""
+    events = []
+    mesh = SH.make_mesh()
+    program = SH.sharded_vmap(lambda x: {"y": 2.0 * x + 1.0}, mesh)
+    fetch = SH.to_host
+
+    def to_host(tree):
+        events.append(f"fetch {int(np.asarray(tree['y'])[0] - 1) // 2 // 2}")
+        return fetch(tree)
+
+    monkeypatch.setattr(SH, "to_host", to_host)
+    state = {"fail_at": None}
+
+    def fn(x):
+        i = int(np.asarray(x)[0]) // 2  # chunk index (chunks of 2 items)
+        if i == state["fail_at"]:
+            raise RuntimeError(f"chunk {i} failed")
+        events.append(f"call {i}")
+        return program(x)
+
+    def run(tmp_path, n=5, chunk=2):
+        def args_for(sel):
+            return (np.asarray(sel, np.float32),)
+
+        return SH._chunked(fn, mesh, n, chunk, args_for, path_for=lambda i: tmp_path / f"chunk_{i}")
+
+    return events, state, run
+
+
+def test_next_chunk_is_dispatched_before_the_previous_is_fetched(tmp_path, loop):
+    events, _, run = loop
+    outs, computed, seconds = run(tmp_path)
+    assert events == ["call 0", "call 1", "fetch 0", "call 2", "fetch 1", "fetch 2"]
+    y = np.concatenate([o["y"] for o in outs])
+    np.testing.assert_array_equal(y, 2.0 * np.arange(5) + 1.0)  # in order, padding trimmed
+    assert computed == 5 and seconds > 0
+    assert all(exists(tmp_path / f"chunk_{i}") for i in range(3))
+
+
+def test_a_failing_chunk_keeps_the_finished_ones(tmp_path, loop):
+    events, state, run = loop
+    state["fail_at"] = 2
+    with pytest.raises(RuntimeError, match="chunk 2 failed"):
+        run(tmp_path, n=8)
+    assert events == ["call 0", "call 1", "fetch 0", "fetch 1"]  # chunk 1 fetched first
+    assert [exists(tmp_path / f"chunk_{i}") for i in range(4)] == [True, True, False, False]
+    state["fail_at"] = None
+    events.clear()
+    outs, computed, _ = run(tmp_path, n=8)  # resumes: only chunks 2 and 3 are computed
+    assert computed == 4 and events == ["call 2", "call 3", "fetch 2", "fetch 3"]
+    y = np.concatenate([o["y"] for o in outs])
+    np.testing.assert_array_equal(y, 2.0 * np.arange(8) + 1.0)
+
+
+def test_a_resumed_chunk_between_computed_ones(tmp_path, loop):
+    events, _, run = loop
+    save_tree(tmp_path / "chunk_1", {"y": np.asarray([-1.0, -2.0], np.float32)})
+    outs, computed, _ = run(tmp_path)
+    assert events == ["call 0", "fetch 0", "call 2", "fetch 2"]
+    assert computed == 3
+    np.testing.assert_array_equal(outs[1]["y"], [-1.0, -2.0])  # loaded, not recomputed
