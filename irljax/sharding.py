@@ -61,7 +61,9 @@ def _take(tree, idx):
     return jax.tree.map(lambda x: np.asarray(x)[idx], tree)
 
 
-def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, bar=None):
+def _chunked(
+    fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, bar=None, timings=None
+):
     """Run ``fn`` over ``n`` items in chunks of ``chunk`` (the last one padded), resuming
     chunks whose checkpoint exists. ``args_for(sel)`` builds the host arguments of the
     item indices ``sel``; outputs come back as host trees trimmed to the real items.
@@ -72,21 +74,30 @@ def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, 
     dispatch or one that surfaces at its fetch), so a failure never loses a finished
     chunk. Returns (list of per-chunk host outputs, items computed in this call, seconds:
     the wall time from the first dispatch to the last fetch, less resumed chunks' loads
-    and the writes that overlapped no computing chunk)."""
+    and the writes that overlapped no computing chunk). ``timings`` (a dict), if given,
+    gets the host's seconds added per step: ``args`` (building and placing a chunk's
+    arguments, and its dispatch), ``fetch`` (waiting for a chunk and copying it back),
+    ``write`` (its checkpoint), ``load`` (a resumed chunk's checkpoint)."""
     outs, computed, seconds = [], 0, 0.0
+    timings = {} if timings is None else timings
+    for k in ("args", "fetch", "write", "load"):
+        timings.setdefault(k, 0.0)
     pending = None  # (index, real items, path, device outputs, dispatch time)
 
     def finish():
         nonlocal pending, computed, seconds
         i, k, path, dev, t0 = pending
         pending = None
+        t_wait = time.time()
         res = jax.tree.map(lambda x: np.asarray(x)[:k], to_host(dev))
         fetched = time.time()
+        timings["fetch"] += fetched - t_wait
         seconds += fetched - t0
         computed += k
         outs[i] = res
         if path is not None:
             save_tree(path, res)
+            timings["write"] += time.time() - fetched
         if bar is not None:
             bar.update(1)
         return fetched
@@ -98,7 +109,9 @@ def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, 
         if path is not None and exists(path):
             if pending is not None:
                 finish()
+            t_load = time.time()
             res = load_tree(path, f"chunk {i}")
+            timings["load"] += time.time() - t_load
             if check:
                 check(i, res, hi - lo)
             outs[i] = res
@@ -107,6 +120,7 @@ def _chunked(fn, mesh, n: int, chunk: int, args_for, path_for=None, check=None, 
         t0 = time.time()
         try:
             dev = fn(*put_sharded(args_for(sel), mesh))
+            timings["args"] += time.time() - t0
         except BaseException:
             if pending is not None:
                 finish()  # keep the finished chunk, then raise this one's error

@@ -226,7 +226,7 @@ def _compile_jobs(ready: _Ready, programs: Programs, measure_latency: bool) -> l
     return jobs
 
 
-def _pretrain(plan: Plan, prev, progress: bool, fn=None):
+def _pretrain(plan: Plan, prev, progress: bool, fn=None, timings=None):
     """Phase 1: one pretrained policy per (profile, change) that some run needs, one
     program (``fn``: :attr:`Programs.pretrain`). Returns policies and curves for every
     row of :func:`profile_change_params` (rows no run needs, e.g. other changes under
@@ -261,7 +261,7 @@ def _pretrain(plan: Plan, prev, progress: bool, fn=None):
     if fn is None:
         fn = sharded_vmap(make_adapt(plan.pre_cfg), plan.mesh)
     bar = _progress(math.ceil(n / chunk), f"{suite.name} pretrain", progress)
-    outs, _, seconds = _chunked(fn, plan.mesh, n, chunk, args_for, bar=bar)
+    outs, _, seconds = _chunked(fn, plan.mesh, n, chunk, args_for, bar=bar, timings=timings)
     bar.close()
     part = jax.tree.map(lambda *xs: np.concatenate(xs), *[o[0] for o in outs])
     part_ret = np.concatenate([np.asarray(o[1].avg_return) for o in outs])
@@ -274,11 +274,14 @@ def _pretrain(plan: Plan, prev, progress: bool, fn=None):
     theta = jax.tree.map(scatter, part)
     returns = np.full((rows, part_ret.shape[1]), np.nan, part_ret.dtype)
     returns[needed] = part_ret
+    t_write = time.time()
     save_tree(path, {"params": theta, "avg_return": returns})
+    if timings is not None:
+        timings["write"] = timings.get("write", 0.0) + time.time() - t_write
     return theta, returns, seconds
 
 
-def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
+def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None, timings=None):
     """Phase 2: every run (variant x change x seed) in chunks, each chunk checkpointed
     (``fn``: :attr:`Programs.adapt`)."""
     n_runs = plan.index["method"].size
@@ -312,6 +315,7 @@ def _adapt(plan: Plan, new, theta_prev, progress: bool, fn=None):
         path_for=chunk_path,
         check=check,
         bar=bar,
+        timings=timings,
     )
     bar.close()
     gathered = {k: np.concatenate([np.asarray(o[k]) for o in outs]) for k in RESULT_FIELDS}
@@ -497,15 +501,25 @@ def _execute(
     if programs.env != ready.env:
         ready = ready.embedded(programs.env)
     t_start = time.time()
+    host = {"pretrain": {}, "adapt": {}}  # where the host's time goes (issue 13's profile)
     with _lock(plan.out):
         theta_prev, pre_returns, pre_seconds = _pretrain(
-            plan, ready.prev, progress, programs.pretrain
+            plan, ready.prev, progress, programs.pretrain, host["pretrain"]
         )
-        gathered, computed, seconds = _adapt(plan, ready.new, theta_prev, progress, programs.adapt)
+        t_pre = time.time()
+        gathered, computed, seconds = _adapt(
+            plan, ready.new, theta_prev, progress, programs.adapt, host["adapt"]
+        )
+        t_adapt = time.time()
         summary = _summarise(
             plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
         )
         summary["compile_seconds_ahead"] = compile_seconds  # the sweep's, every suite
+        host["pretrain"]["phase"] = t_pre - t_start
+        host["adapt"]["phase"] = t_adapt - t_pre
+        summary["host_seconds"] = {
+            ph: {k: round(v, 4) for k, v in d.items()} for ph, d in host.items()
+        }
         if measure_latency:
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(
                 programs.single, ready.new, theta_prev, plan

@@ -51,6 +51,11 @@ def test_outputs_and_tidy_results(small_run):
     assert len(df) == 12 * 6 and set(df.method) == set(SMALL["methods"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 12 and summary["diverged_runs"] == 0
+    host = summary["host_seconds"]  # where the host's time went, per phase
+    assert host["adapt"]["write"] > 0 and host["pretrain"]["write"] > 0  # 3 chunks, 1 tree
+    assert host["adapt"]["load"] == 0  # nothing resumed
+    for phase in host.values():
+        assert 0 <= phase["args"] + phase["fetch"] + phase["write"] <= phase["phase"]
     # common random numbers: random and pretrained differ only by their start
     a = df[(df.method == "random") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
     b = df[(df.method == "pretrained") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
@@ -62,6 +67,8 @@ def test_resume_recomputes_nothing(small_run):
     stamp = {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
     res2 = run_suite(suite, out, progress=False, measure_latency=False)
     np.testing.assert_array_equal(res.avg_return, res2.avg_return)
+    host = res2.summary["host_seconds"]["adapt"]
+    assert host["load"] > 0 and host["write"] == host["fetch"] == 0  # all three resumed
     assert stamp == {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
 
 
