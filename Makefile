@@ -6,6 +6,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 RESULTS ?= results
 BENCH_ARGS ?=
+# Test processes (pytest-xdist; each test file runs whole in one of them, so its
+# module fixtures are built once): auto = one per core, at most 4. TEST_WORKERS=0: one process.
+TEST_WORKERS ?= auto
+XDIST = -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile
 # Extra pip requirements, e.g. EXTRA_PIP='jax[cuda12]' for an NVIDIA GPU.
 EXTRA_PIP ?=
 
@@ -20,10 +24,10 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(XDIST)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow $(XDIST)
 
 lint: $(STAMP)
 	$(BIN)/ruff check irljax envs benchmarks tests
