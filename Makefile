@@ -33,14 +33,16 @@ lint: $(STAMP)
 	$(BIN)/ruff check irljax envs benchmarks tests
 	$(BIN)/ruff format --check irljax envs benchmarks tests
 
-# Full navigation suite at the paper's scale for the four profiles (paper, public-code,
-# corrected, modern): Tables I-III, ablation, step-size control, Figs. 5-8.
+# The navigation suite for the four profiles (paper, public-code, corrected, modern):
+# Tables I-III, ablation, step-size control, Figs. 5-8. At the paper's scale when JAX sees
+# an accelerator (results/navigation), else the quick configuration
+# (results/navigation-quick); BENCH_ARGS='--scale paper' forces the paper's scale.
 bench: $(STAMP)
-	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation $(BENCH_ARGS)
+	$(BIN)/python -m irljax bench $(BENCH_ARGS)
 
-# A reduced configuration that finishes in a few minutes on a 2-core CPU.
+# The reduced configuration (minutes on a 2-core CPU) on any machine.
 bench-quick: $(STAMP)
-	$(BIN)/python -m irljax bench --out $(RESULTS)/navigation-quick --changes 2 --seeds 2 --iterations 30 --pretrain-iterations 60 --methods random,pretrained,prpg,proposed,pr,iw --lr-grid none $(BENCH_ARGS)
+	$(BIN)/python -m irljax bench --scale quick $(BENCH_ARGS)
 
 # The public-code profile on the authors' demo changes vs their stored returns.
 parity: $(STAMP)

@@ -71,7 +71,7 @@ for p in $PASSES; do
   s=$(date +%s)
   # shellcheck disable=SC2086
   IRLJAX_CACHE_DIR=$cache JAX_THREEFRY_GPU_KERNEL_LOWERING=$tf timeout "$l" \
-    $PY -m irljax bench $prof $lazy --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
+    $PY -m irljax bench --scale paper $prof $lazy --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
   rc=$?
   wall=$(($(date +%s) - s))
   tail -2 "$W/$p.log" | tee -a "$LOG"

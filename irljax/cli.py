@@ -30,6 +30,16 @@ from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-ex
 )
 
 DEFAULT_NAV = "nav-I,nav-II,nav-III"
+# `bench --scale quick` (the default without an accelerator; `make bench-quick`): minutes
+# on a 2-core CPU. An option given on the command line wins over these.
+QUICK = {
+    "changes": 2,
+    "seeds": 2,
+    "iterations": 30,
+    "pretrain_iterations": 60,
+    "methods": "random,pretrained,prpg,proposed,pr,iw",
+    "lr_grid": "none",
+}
 
 
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
@@ -215,12 +225,40 @@ def _suite_names(names: list[str]) -> list[str]:
     return names
 
 
+def _bench_scale(args):
+    """Resolve ``--scale`` (auto: paper on an accelerator, quick on a CPU; it asks the
+    backend, so call it after :func:`_maybe_distributed`). Returns (args with the quick
+    values filled in where no option was given, and ``--out`` set; the scale)."""
+    scale = args.scale
+    if scale == "auto":
+        import jax
+
+        scale = "paper" if jax.default_backend() != "cpu" else "quick"
+    values = dict(vars(args))
+    if scale == "quick":
+        values.update({k: v for k, v in QUICK.items() if values.get(k) is None})
+    if values["out"] is None:
+        values["out"] = "results/navigation" + ("-quick" if scale == "quick" else "")
+    return argparse.Namespace(**values), scale
+
+
 def cmd_bench(args) -> int:
     names = _suite_names([n.strip() for n in args.suites.split(",") if n.strip()])
-    suites = [_suite_from_args(n, args) for n in names]
+    suites = [_suite_from_args(n, args) for n in names]  # bad input fails here, at once
     method_ov, config_ov = _overrides(args)
     # before anything touches a JAX backend
     _maybe_distributed(args)
+    args, scale = _bench_scale(args)
+    if scale == "quick":
+        suites = [_suite_from_args(n, args) for n in names]
+        if not args.quiet:
+            print(
+                "[bench] the quick configuration ("
+                + ", ".join(f"{k.replace('_', '-')} {getattr(args, k)}" for k in QUICK)
+                + f") into {args.out}; --scale paper runs the paper's protocol"
+                + (" (hours without an accelerator)" if args.scale == "auto" else ""),
+                flush=True,
+            )
     _validate(suites, method_ov, config_ov, out=args.out)
     env_ov = _env_overrides(args, suites)
     root = pathlib.Path(args.out)
@@ -327,7 +365,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--suites", default=DEFAULT_NAV, help=f"comma-separated suite names (default {DEFAULT_NAV})"
     )
     b.add_argument(
-        "--out", default="results/navigation", help="results root (one folder per suite)"
+        "--out",
+        help="results root, one folder per suite (default: results/navigation at the "
+        "paper's scale, results/navigation-quick at the quick one)",
+    )
+    b.add_argument(
+        "--scale",
+        choices=("auto", "paper", "quick"),
+        default="auto",
+        help="paper: the paper's protocol (20 changes x 5 seeds, every method; hours on a "
+        "CPU); quick: "
+        + ", ".join(f"{k.replace('_', '-')} {v}" for k, v in QUICK.items())
+        + " (minutes on a CPU); auto (default): paper when JAX sees an accelerator, quick "
+        "otherwise. Options given explicitly win over the scale's.",
     )
     _add_sweep_options(b)
     b.set_defaults(func=cmd_bench)
