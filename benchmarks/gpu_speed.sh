@@ -18,7 +18,8 @@
 #                found on CPU, benchmarks/results/speed/compile-cpu.md; same bits)
 # PASSES picks and orders them (default: the six, in that order); a pass starts only
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
-# per-suite rows (summary.json: wall, pretraining, adaptation compute) and the pass's own
+# per-suite rows (summary.json: wall, pretraining, adaptation compute, the host's seconds in
+# argument building, dispatch, fetches and checkpoint writes) and the pass's own
 # wall are appended to $OUT/passes.csv, and the small files (tables.md, summary.json,
 # manifest.json of every suite) are packed into $OUT/speed.tar.gz.
 # BENCH_ARGS: more `irljax bench` options (a CPU dry run: "--changes 1 --seeds 1
@@ -43,7 +44,7 @@ CSV=$OUT/passes.csv
 left() { echo $((DEADLINE - ($(date +%s) - T0))); }
 $PY -c "import jax; print('jax', jax.__version__, jax.devices())" 2>&1 | tee -a "$LOG"
 nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | tee -a "$LOG"
-[ -f "$CSV" ] || echo "pass,suite,runs,suite_wall_s,pretrain_s,adapt_compute_s,pass_wall_s,rc" >"$CSV"
+[ -f "$CSV" ] || echo "pass,suite,runs,suite_wall_s,pretrain_s,adapt_compute_s,host_args_s,host_dispatch_s,host_fetch_s,host_write_s,pass_wall_s,rc" >"$CSV"
 
 for p in $PASSES; do
   case $p in
@@ -82,12 +83,14 @@ root, name, wall, rc = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.
 rows = 0
 for f in sorted(root.glob("*/summary.json")):
     s = json.loads(f.read_text())
+    host = s.get("host_seconds", {}).values()  # summed over pretraining and adaptation
+    h = [sum(p.get(k, 0.0) for p in host) for k in ("args", "dispatch", "fetch", "write")]
     print(f"{name},{s['suite']},{s['runs']},{s['wall_seconds']:.1f},"
           f"{s['pretrain_seconds_this_session']:.1f},{s['compute_seconds_this_session']:.1f},"
-          f"{wall},{rc}")
+          + ",".join(f"{x:.2f}" for x in h) + f",{wall},{rc}")
     rows += 1
 if not rows:
-    print(f"{name},,,,,,{wall},{rc}")
+    print(f"{name},,,,,,,,,,{wall},{rc}")
 EOF
   (cd "$W" && tar -czf "$OUT/speed.tar.gz" --exclude='chunks*' --exclude='pretrain*' \
     --exclude='.lock' --exclude='runs.*' --exclude='cache-*' ./*.log \

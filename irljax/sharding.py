@@ -76,11 +76,12 @@ def _chunked(
     the wall time from the first dispatch to the last fetch, less resumed chunks' loads
     and the writes that overlapped no computing chunk). ``timings`` (a dict), if given,
     gets the host's seconds added per step: ``args`` (building and placing a chunk's
-    arguments, and its dispatch), ``fetch`` (waiting for a chunk and copying it back),
-    ``write`` (its checkpoint), ``load`` (a resumed chunk's checkpoint)."""
+    arguments), ``dispatch`` (the call; where the device takes one program at a time, as
+    the CPU does, it waits there for the chunk before), ``fetch`` (waiting for a chunk and
+    copying it back), ``write`` (its checkpoint), ``load`` (a resumed chunk's)."""
     outs, computed, seconds = [], 0, 0.0
     timings = {} if timings is None else timings
-    for k in ("args", "fetch", "write", "load"):
+    for k in ("args", "dispatch", "fetch", "write", "load"):
         timings.setdefault(k, 0.0)
     pending = None  # (index, real items, path, device outputs, dispatch time)
 
@@ -119,8 +120,11 @@ def _chunked(
         sel = np.arange(lo, lo + chunk) % n
         t0 = time.time()
         try:
-            dev = fn(*put_sharded(args_for(sel), mesh))
-            timings["args"] += time.time() - t0
+            args = put_sharded(args_for(sel), mesh)
+            t_args = time.time()
+            timings["args"] += t_args - t0
+            dev = fn(*args)
+            timings["dispatch"] += time.time() - t_args
         except BaseException:
             if pending is not None:
                 finish()  # keep the finished chunk, then raise this one's error

@@ -55,7 +55,8 @@ def test_outputs_and_tidy_results(small_run):
     assert host["adapt"]["write"] > 0 and host["pretrain"]["write"] > 0  # 3 chunks, 1 tree
     assert host["adapt"]["load"] == 0  # nothing resumed
     for phase in host.values():
-        assert 0 <= phase["args"] + phase["fetch"] + phase["write"] <= phase["phase"]
+        steps = ("args", "dispatch", "fetch", "write")
+        assert 0 <= sum(phase[k] for k in steps) <= phase["phase"]
     # common random numbers: random and pretrained differ only by their start
     a = df[(df.method == "random") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
     b = df[(df.method == "pretrained") & (df.change == 0) & (df.seed == 0)].avg_return.to_numpy()
