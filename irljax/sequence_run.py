@@ -54,7 +54,7 @@ from irljax.sequence_tables import (
     stream_frames,
     write_outputs,
 )
-from irljax.sharding import _chunked, _progress, _take, sharded_vmap
+from irljax.sharding import HostKeys, _chunked, _progress, _take, host, sharded_vmap
 from irljax.store import (
     CheckpointError,
     _lock,
@@ -86,8 +86,9 @@ def _pretrain(plan: SeqPlan, envs_ps, progress: bool):
             )
         return pre["params"], np.asarray(pre["avg_return"])
     dummy = init_policy_shapes(plan.cfg)
-    keys = PL.pretrain_keys(suite)
+    keys = HostKeys.of(PL.pretrain_keys(suite))
     first = jax.tree.map(lambda x: np.asarray(x)[:, 0], envs_ps)
+    scratch = host(plan.scratch)
     n_dev = plan.mesh.devices.size
     chunk = int(math.ceil(min(plan.chunk_size, rows) / n_dev) * n_dev)
     if progress:
@@ -103,7 +104,7 @@ def _pretrain(plan: SeqPlan, envs_ps, progress: bool):
             keys[sel % suite.changes],
             _take(first, sel),
             jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (len(sel),) + x.shape), dummy),
-            _take(plan.scratch, sel // suite.changes),
+            _take(scratch, sel // suite.changes),
         )
 
     bar = _progress(math.ceil(rows / chunk), f"{suite.name} pretrain", progress)
@@ -154,7 +155,8 @@ def _drop_first(env_seq):
 def _run(plan: SeqPlan, envs_ps, theta, progress: bool):
     idx = plan.index
     n_runs = idx["method"].size
-    keys = run_keys(plan.suite, idx["sequence"], idx["seed"])
+    keys = HostKeys.of(run_keys(plan.suite, idx["sequence"], idx["seed"]))
+    envs_ps, theta, methods, streams = host((envs_ps, theta, plan.methods, plan.streams))
     fields_shape = _field_shapes(plan)
 
     def args_for(sel):
@@ -162,10 +164,10 @@ def _run(plan: SeqPlan, envs_ps, theta, progress: bool):
             keys[sel],
             _take(envs_ps, idx["ps"][sel]),
             _take(theta, idx["ps"][sel]),
-            _take(plan.methods, idx["method"][sel]),
+            _take(methods, idx["method"][sel]),
         )
-        if plan.streams is not None:
-            args += (_take(plan.streams, idx["trigger"][sel]),)
+        if streams is not None:
+            args += (_take(streams, idx["trigger"][sel]),)
         return args
 
     def check(i, res, n):

@@ -27,11 +27,53 @@ def sharded_vmap(fn, mesh: jax.sharding.Mesh):
     return jax.jit(mapped)
 
 
+class HostKeys:
+    """Typed PRNG keys held on the host as their raw data and implementation: indexing
+    them and placing them (:func:`put_sharded`) reads nothing back from a device. (A key
+    array on the device, indexed per chunk, is a device op queued behind the chunk in
+    flight, and reading it back for placement waits for that chunk: a host sync.)"""
+
+    def __init__(self, data: np.ndarray, impl):
+        self.data, self.impl = data, impl
+
+    @classmethod
+    def of(cls, keys) -> HostKeys:
+        return cls(np.asarray(jax.random.key_data(keys)), jax.random.key_impl(keys))
+
+    @property
+    def shape(self) -> tuple:
+        return self.data.shape[:-1]
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    def __getitem__(self, idx) -> HostKeys:
+        return HostKeys(self.data[idx], self.impl)
+
+
+def host(tree):
+    """Every leaf on the host once (numpy; typed keys as :class:`HostKeys`), so that a
+    chunk's arguments are built and placed without waiting for the device."""
+
+    def get(x):
+        if isinstance(x, HostKeys):
+            return x
+        if jax.dtypes.issubdtype(getattr(x, "dtype", None), jax.dtypes.prng_key):
+            return HostKeys.of(x)
+        return np.asarray(x)
+
+    return jax.tree.map(get, tree)
+
+
 def put_sharded(tree, mesh: jax.sharding.Mesh):
     """Place host arrays (identical on every process) with axis 0 split over the mesh."""
     sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec(RUN_AXIS))
 
     def put(x):
+        if isinstance(x, HostKeys):
+            data = x.data
+            arr = jax.make_array_from_callback(data.shape, sharding, lambda idx: data[idx])
+            return jax.random.wrap_key_data(arr, impl=x.impl)
         if jax.dtypes.issubdtype(getattr(x, "dtype", None), jax.dtypes.prng_key):
             data = np.asarray(jax.random.key_data(x))
             arr = jax.make_array_from_callback(data.shape, sharding, lambda idx: data[idx])
@@ -57,8 +99,8 @@ def _broadcast(tree, n: int):
 
 
 def _take(tree, idx):
-    """Index axis 0 of every leaf (host side)."""
-    return jax.tree.map(lambda x: np.asarray(x)[idx], tree)
+    """Index axis 0 of every leaf (host side; :class:`HostKeys` stay host keys)."""
+    return jax.tree.map(lambda x: x[idx] if isinstance(x, HostKeys) else np.asarray(x)[idx], tree)
 
 
 def _chunked(

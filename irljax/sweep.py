@@ -59,10 +59,12 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
 from irljax.precompile import Compiling, Job, check_workers
 from irljax.sharding import (  # noqa: F401
     RUN_AXIS,
+    HostKeys,
     _broadcast,
     _chunked,
     _progress,
     _take,
+    host,
     make_mesh,
     put_sharded,
     sharded_vmap,
@@ -144,7 +146,8 @@ def _pretrain_args(plan: Plan, prev):
     c = plan.suite.changes
     needed = np.unique(plan.index["pc"])
     dummy = init_policy_shapes(plan.cfg)
-    keys = pretrain_keys(plan.suite)
+    keys = HostKeys.of(pretrain_keys(plan.suite))
+    prev, scratch = host(prev), host(plan.scratch)
 
     def args_for(sel):
         r = needed[sel]
@@ -152,16 +155,18 @@ def _pretrain_args(plan: Plan, prev):
             keys[r % c],
             _take(prev, r),
             _broadcast(dummy, len(sel)),
-            _take(plan.scratch, r // c),
+            _take(scratch, r // c),
         )
 
     return args_for
 
 
 def _adapt_args(plan: Plan, new, theta_prev):
-    """``args_for(sel)``: the adaptation program's host arguments for runs ``sel``."""
+    """``args_for(sel)``: the adaptation program's host arguments for runs ``sel``
+    (everything is on the host first: building a chunk's waits for no device)."""
     idx = plan.index
-    keys = adapt_keys(plan.suite, idx["change"], idx["seed"])
+    keys = HostKeys.of(adapt_keys(plan.suite, idx["change"], idx["seed"]))
+    new, theta_prev, methods = host((new, theta_prev, plan.methods))
 
     def args_for(sel):
         pc = idx["pc"][sel]
@@ -169,7 +174,7 @@ def _adapt_args(plan: Plan, new, theta_prev):
             keys[sel],
             _take(new, pc),
             _take(theta_prev, pc),
-            _take(plan.methods, idx["method"][sel]),
+            _take(methods, idx["method"][sel]),
         )
 
     return args_for

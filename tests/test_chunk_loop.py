@@ -1,6 +1,8 @@
 """The chunk loop (``irljax.sharding._chunked``): one chunk in flight while the previous
 one is fetched and written, results in order, no finished chunk lost on a failure."""
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -71,3 +73,40 @@ def test_a_resumed_chunk_between_computed_ones(tmp_path, loop):
     assert events == ["call 0", "fetch 0", "call 2", "fetch 2"]
     assert computed == 3
     np.testing.assert_array_equal(outs[1]["y"], [-1.0, -2.0])  # loaded, not recomputed
+
+
+def test_host_keys_place_as_the_same_keys():
+    keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.key(3), i))(jnp.arange(4))
+    hk = SH.host({"k": keys, "x": jnp.ones(4)})
+    assert isinstance(hk["k"], SH.HostKeys) and isinstance(hk["x"], np.ndarray)
+    assert hk["k"].shape == (4,) and len(hk["k"][1:3]) == 2
+    placed = SH.put_sharded(SH._take(hk, np.array([2, 0])), SH.make_mesh())
+    assert jax.dtypes.issubdtype(placed["k"].dtype, jax.dtypes.prng_key)
+    want = jax.random.key_data(keys[np.array([2, 0])])
+    np.testing.assert_array_equal(jax.random.key_data(placed["k"]), want)
+    np.testing.assert_array_equal(  # the same random numbers, not only the same bits
+        jax.random.uniform(placed["k"][0]), jax.random.uniform(keys[2])
+    )
+
+
+def test_a_chunks_arguments_are_built_on_the_host(tmp_path):
+    """Nothing in a chunk's arguments is a device array before placement: building them
+    waits for no chunk in flight (a device array indexed per chunk would)."""
+    from irljax.suites import get_suite
+    from irljax.sweep import _adapt_args, _prepare, _pretrain_args, init_policy_shapes
+
+    suite = get_suite("nav-I", changes=2, seeds=1, iterations=2, pretrain_iterations=2)
+    ready = _prepare(suite, tmp_path / "x", 4, None, None, None, None, None)
+    rows = len(suite.profiles) * suite.changes
+    theta = jax.tree.map(
+        lambda x: jnp.zeros((rows,) + x.shape, x.dtype), init_policy_shapes(ready.plan.cfg)
+    )
+    for args in (
+        _adapt_args(ready.plan, ready.new, theta)(np.arange(4)),
+        _pretrain_args(ready.plan, ready.prev)(np.arange(2)),
+    ):
+        leaves = jax.tree.leaves(args)
+        assert leaves and not any(isinstance(x, jax.Array) for x in leaves), [
+            type(x) for x in leaves
+        ]
+        assert any(isinstance(x, SH.HostKeys) for x in leaves)
