@@ -36,7 +36,8 @@ lint: $(STAMP)
 # The navigation suite for the four profiles (paper, public-code, corrected, modern):
 # Tables I-III, ablation, step-size control, Figs. 5-8. At the paper's scale when JAX sees
 # an accelerator (results/navigation), else the quick configuration
-# (results/navigation-quick); BENCH_ARGS='--scale paper' forces the paper's scale.
+# (results/navigation-quick); BENCH_ARGS='--scale paper' forces the paper's scale,
+# BENCH_ARGS='--out DIR' another folder.
 bench: $(STAMP)
 	$(BIN)/python -m irljax bench $(BENCH_ARGS)
 

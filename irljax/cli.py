@@ -226,17 +226,20 @@ def _suite_names(names: list[str]) -> list[str]:
 
 
 def _bench_scale(args):
-    """Resolve ``--scale`` (auto: paper on an accelerator, quick on a CPU; it asks the
-    backend, so call it after :func:`_maybe_distributed`). Returns (args with the quick
-    values filled in where no option was given, and ``--out`` set; the scale)."""
+    """Resolve ``--scale``: auto is paper on an accelerator, and on a CPU quick when no
+    protocol option of :data:`QUICK` was given (a user who sets one is configuring the
+    run: the rest stay the paper's). It asks the backend, so call it after
+    :func:`_maybe_distributed`. Returns (args with the quick values filled in where no
+    option was given, and ``--out`` set; the scale)."""
+    given = {k for k in QUICK if getattr(args, k, None) is not None}
     scale = args.scale
     if scale == "auto":
         import jax
 
-        scale = "paper" if jax.default_backend() != "cpu" else "quick"
+        scale = "paper" if jax.default_backend() != "cpu" or given else "quick"
     values = dict(vars(args))
     if scale == "quick":
-        values.update({k: v for k, v in QUICK.items() if values.get(k) is None})
+        values.update({k: v for k, v in QUICK.items() if k not in given})
     if values["out"] is None:
         values["out"] = "results/navigation" + ("-quick" if scale == "quick" else "")
     return argparse.Namespace(**values), scale
@@ -250,13 +253,16 @@ def cmd_bench(args) -> int:
     _maybe_distributed(args)
     args, scale = _bench_scale(args)
     if scale == "quick":
+        import jax
+
         suites = [_suite_from_args(n, args) for n in names]
-        if not args.quiet:
+        if jax.process_index() == 0:  # also under --quiet: the run is not the paper's
             print(
                 "[bench] the quick configuration ("
                 + ", ".join(f"{k.replace('_', '-')} {getattr(args, k)}" for k in QUICK)
                 + f") into {args.out}; --scale paper runs the paper's protocol"
                 + (" (hours without an accelerator)" if args.scale == "auto" else ""),
+                file=sys.stderr,
                 flush=True,
             )
     _validate(suites, method_ov, config_ov, out=args.out)

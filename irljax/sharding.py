@@ -45,10 +45,19 @@ class HostKeys:
         return self.data.shape[:-1]
 
     def __len__(self) -> int:
-        return self.data.shape[0]
+        if not self.shape:
+            raise TypeError("len() of a single key")
+        return self.shape[0]
 
     def __getitem__(self, idx) -> HostKeys:
-        return HostKeys(self.data[idx], self.impl)
+        if not isinstance(idx, tuple):
+            idx = (idx,)
+        if any(i is Ellipsis for i in idx):
+            raise TypeError("HostKeys: index the key axes explicitly, without '...'")
+        return HostKeys(self.data[idx + (slice(None),)], self.impl)
+
+    def __array__(self, *a, **k):
+        raise TypeError("HostKeys are not an array: place them with put_sharded")
 
 
 def host(tree):
@@ -77,7 +86,7 @@ def put_sharded(tree, mesh: jax.sharding.Mesh):
         if jax.dtypes.issubdtype(getattr(x, "dtype", None), jax.dtypes.prng_key):
             data = np.asarray(jax.random.key_data(x))
             arr = jax.make_array_from_callback(data.shape, sharding, lambda idx: data[idx])
-            return jax.random.wrap_key_data(arr)
+            return jax.random.wrap_key_data(arr, impl=jax.random.key_impl(x))
         x = np.asarray(x)
         return jax.make_array_from_callback(x.shape, sharding, lambda idx: x[idx])
 
@@ -115,13 +124,14 @@ def _chunked(
     between chunks). Chunk i is written before any error of chunk i+1 is raised (one at
     dispatch or one that surfaces at its fetch), so a failure never loses a finished
     chunk. Returns (list of per-chunk host outputs, items computed in this call, seconds:
-    the wall time from the first dispatch to the last fetch, less resumed chunks' loads
-    and the writes that overlapped no computing chunk). ``timings`` (a dict), if given,
+    the wall time from building the first computed chunk's arguments to the last fetch,
+    less resumed chunks' loads and the writes that overlapped no computing chunk; a
+    pipeline's wall, not the device's busy time). ``timings`` (a dict), if given,
     gets the host's seconds added per step: ``args`` (building and placing a chunk's
     arguments), ``dispatch`` (the call; where the device takes one program at a time, as
     the CPU does, it waits there for the chunk before), ``fetch`` (waiting for a chunk and
     copying it back), ``write`` (its checkpoint), ``load`` (a resumed chunk's)."""
-    outs, computed, seconds = [], 0, 0.0
+    computed, seconds = 0, 0.0
     timings = {} if timings is None else timings
     for k in ("args", "dispatch", "fetch", "write", "load"):
         timings.setdefault(k, 0.0)
@@ -145,23 +155,27 @@ def _chunked(
             bar.update(1)
         return fetched
 
-    for i, lo in enumerate(range(0, n, chunk)):
-        hi = min(lo + chunk, n)
-        outs.append(None)
-        path = path_for(i) if path_for else None
-        if path is not None and exists(path):
-            if pending is not None:
-                finish()
-            t_load = time.time()
-            res = load_tree(path, f"chunk {i}")
-            timings["load"] += time.time() - t_load
-            if check:
-                check(i, res, hi - lo)
-            outs[i] = res
-            continue
-        sel = np.arange(lo, lo + chunk) % n
-        t0 = time.time()
+    starts = range(0, n, chunk)
+    paths = [path_for(i) if path_for else None for i in range(len(starts))]
+    # which chunks are on disk, asked before anything is in flight (on a multi-host run
+    # `exists` is a collective, which would queue behind a computing chunk)
+    on_disk = [p is not None and exists(p) for p in paths]
+    outs = [None] * len(starts)
+    for i, lo in enumerate(starts):
+        hi, path = min(lo + chunk, n), paths[i]
         try:
+            if on_disk[i]:
+                if pending is not None:
+                    finish()
+                t_load = time.time()
+                res = load_tree(path, f"chunk {i}")
+                timings["load"] += time.time() - t_load
+                if check:
+                    check(i, res, hi - lo)
+                outs[i] = res
+                continue
+            sel = np.arange(lo, lo + chunk) % n
+            t0 = time.time()
             args = put_sharded(args_for(sel), mesh)
             t_args = time.time()
             timings["args"] += t_args - t0

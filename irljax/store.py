@@ -215,7 +215,9 @@ class _lock:
     planning to the last file; each suite's own phase takes it again); another thread or
     a forked child is a second writer. The last exit removes the lock file (while still
     holding it) and the folder too when this lock made it and nothing else was written,
-    so a run that fails before its first file leaves nothing behind."""
+    so a run that fails before its first file leaves nothing behind; a process that
+    opened the old file before it went checks, once it holds it, that it is still the
+    file at the path, and otherwise takes the new one."""
 
     def __init__(self, out: pathlib.Path):
         self.path = pathlib.Path(out) / ".lock"
@@ -230,25 +232,37 @@ class _lock:
     def __enter__(self):
         import fcntl
 
-        made = not self.path.parent.exists()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.key = str(self.path.resolve())
         owner = (os.getpid(), threading.get_ident())
         with _HELD_GUARD:
-            held = _HELD.get(self.key)
-            if held is not None:
-                if held[2] != owner:
-                    raise self._busy()
-                held[1] += 1
-                return self
-            fd = open(self.path, "a")  # noqa: SIM115
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as e:
+            for _ in range(5):
+                made = not self.path.parent.exists()
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.key = str(self.path.resolve())
+                held = _HELD.get(self.key)
+                if held is not None:
+                    if held[2] != owner:
+                        raise self._busy()
+                    held[1] += 1
+                    return self
+                try:
+                    fd = open(self.path, "a")  # noqa: SIM115
+                except FileNotFoundError:  # its holder removed the folder as it finished
+                    continue
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError as e:
+                    fd.close()
+                    raise self._busy() from e
+                try:  # the file locked must still be the one at the path: a holder that
+                    # finished removed it after this process opened it
+                    same = os.path.samestat(os.fstat(fd.fileno()), os.stat(self.path))
+                except FileNotFoundError:
+                    same = False
+                if same:
+                    _HELD[self.key] = [fd, 1, owner, made]
+                    return self
                 fd.close()
-                raise self._busy() from e
-            _HELD[self.key] = [fd, 1, owner, made]
-        return self
+        raise self._busy()
 
     def __exit__(self, *exc):
         import fcntl
@@ -258,9 +272,12 @@ class _lock:
             held[1] -= 1
             if held[1] == 0:
                 del _HELD[self.key]
-                self.path.unlink(missing_ok=True)
-                fcntl.flock(held[0], fcntl.LOCK_UN)
-                held[0].close()
+                try:  # removed while still held: an opener that lost the race sees it go
+                    with contextlib.suppress(OSError):
+                        self.path.unlink(missing_ok=True)
+                finally:
+                    fcntl.flock(held[0], fcntl.LOCK_UN)
+                    held[0].close()
                 if held[3]:
                     with contextlib.suppress(OSError):
                         self.path.parent.rmdir()  # only if empty

@@ -506,24 +506,24 @@ def _execute(
     if programs.env != ready.env:
         ready = ready.embedded(programs.env)
     t_start = time.time()
-    host = {"pretrain": {}, "adapt": {}}  # where the host's time goes (issue 13's profile)
+    host_s = {"pretrain": {}, "adapt": {}}  # where the host's time goes (issue 13's profile)
     with _lock(plan.out):
         theta_prev, pre_returns, pre_seconds = _pretrain(
-            plan, ready.prev, progress, programs.pretrain, host["pretrain"]
+            plan, ready.prev, progress, programs.pretrain, host_s["pretrain"]
         )
         t_pre = time.time()
         gathered, computed, seconds = _adapt(
-            plan, ready.new, theta_prev, progress, programs.adapt, host["adapt"]
+            plan, ready.new, theta_prev, progress, programs.adapt, host_s["adapt"]
         )
         t_adapt = time.time()
         summary = _summarise(
             plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
         )
         summary["compile_seconds_ahead"] = compile_seconds  # the sweep's, every suite
-        host["pretrain"]["phase"] = t_pre - t_start
-        host["adapt"]["phase"] = t_adapt - t_pre
+        host_s["pretrain"]["phase"] = t_pre - t_start
+        host_s["adapt"]["phase"] = t_adapt - t_pre
         summary["host_seconds"] = {
-            ph: {k: round(v, 4) for k, v in d.items()} for ph, d in host.items()
+            ph: {k: round(v, 4) for k, v in d.items()} for ph, d in host_s.items()
         }
         if measure_latency:
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(

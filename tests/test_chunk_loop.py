@@ -23,7 +23,7 @@ def loop(monkeypatch):
         return fetch(tree)
 
     monkeypatch.setattr(SH, "to_host", to_host)
-    state = {"fail_at": None}
+    state = {"fail_at": None, "args_fail_at": None}
 
     def fn(x):
         i = int(np.asarray(x)[0]) // 2  # chunk index (chunks of 2 items)
@@ -34,6 +34,8 @@ def loop(monkeypatch):
 
     def run(tmp_path, n=5, chunk=2):
         def args_for(sel):
+            if int(sel[0]) // 2 == state["args_fail_at"]:
+                raise KeyboardInterrupt  # e.g. Ctrl-C while the next chunk's args are built
             return (np.asarray(sel, np.float32),)
 
         return SH._chunked(fn, mesh, n, chunk, args_for, path_for=lambda i: tmp_path / f"chunk_{i}")
@@ -64,6 +66,14 @@ def test_a_failing_chunk_keeps_the_finished_ones(tmp_path, loop):
     assert computed == 4 and events == ["call 2", "call 3", "fetch 2", "fetch 3"]
     y = np.concatenate([o["y"] for o in outs])
     np.testing.assert_array_equal(y, 2.0 * np.arange(8) + 1.0)
+
+
+def test_an_interrupt_while_building_arguments_keeps_the_chunk_in_flight(tmp_path, loop):
+    events, state, run = loop
+    state["args_fail_at"] = 2
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path, n=8)
+    assert [exists(tmp_path / f"chunk_{i}") for i in range(4)] == [True, True, False, False]
 
 
 def test_a_resumed_chunk_between_computed_ones(tmp_path, loop):

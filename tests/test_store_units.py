@@ -3,6 +3,7 @@ plan: checksums, the manifest, the lock, the tidy table and the summary's sessio
 What ``make mutate`` runs store.py's mutants against (no training, no sweep)."""
 
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -178,6 +179,32 @@ def test_lock_is_exclusive_re_entrant_and_released(tmp_path):
     with S._lock(out):
         pass
     assert out.is_dir() and not any(out.iterdir())  # a folder it did not make stays
+
+
+def test_lock_takes_the_file_at_the_path_not_one_removed_meanwhile(tmp_path, monkeypatch):
+    """A holder that finishes removes the lock file. A process that opened the old file
+    just before must not hold that one (a third process would lock the new file and
+    write too): it checks, once locked, that its file is still the one at the path."""
+    import builtins
+
+    out, opened = tmp_path / "f", []
+    out.mkdir()
+    (out / ".lock").write_text("")
+
+    def open_then_holder_finishes(path, mode="r", *a, **k):
+        f = builtins.open(path, mode, *a, **k)
+        if not opened:  # the first open: the file is replaced before it is locked
+            os.unlink(path)
+            builtins.open(path, "a").close()
+        opened.append(path)
+        return f
+
+    monkeypatch.setattr(S, "open", open_then_holder_finishes, raising=False)
+    with S._lock(out):
+        held = S._HELD[str((out / ".lock").resolve())][0]
+        assert os.path.samestat(os.fstat(held.fileno()), os.stat(out / ".lock"))
+        assert len(opened) == 2  # the stale file was let go and the new one taken
+        assert not _other_process_locks(out / ".lock")
 
 
 # -- outputs --------------------------------------------------------------------------

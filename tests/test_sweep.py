@@ -224,13 +224,17 @@ def test_cli_rejects_bad_input_before_compiling(tmp_path, argv, message, capsys)
     assert not out.exists()
 
 
-def test_bench_scale_quick_on_a_cpu_paper_when_asked():
+def test_bench_scale_quick_on_a_cpu_paper_when_asked(monkeypatch):
     """`make bench` must finish on a CPU-only laptop: ``--scale auto`` is the quick
-    configuration there, an option given explicitly wins, ``--scale paper`` is the paper's."""
+    configuration there unless a protocol option is given; an option given explicitly
+    wins; ``--scale paper`` (or an accelerator) is the paper's."""
+    import jax
+
     from irljax.cli import QUICK, _bench_scale, _suite_from_args, build_parser
 
     parse = build_parser().parse_args
-    args, scale = _bench_scale(parse(["bench"]))  # the tests run on a CPU
+    monkeypatch.setattr(jax, "default_backend", lambda: "cpu")
+    args, scale = _bench_scale(parse(["bench"]))
     assert scale == "quick" and args.out == "results/navigation-quick"
     suite = _suite_from_args("nav-II", args)
     assert (suite.changes, suite.seeds, suite.iterations, suite.pretrain_iterations) == (
@@ -240,12 +244,19 @@ def test_bench_scale_quick_on_a_cpu_paper_when_asked():
         60,
     )
     assert suite.methods == tuple(QUICK["methods"].split(",")) and suite.lr_grid == ()
-    args, _ = _bench_scale(parse(["bench", "--changes", "3", "--out", "x"]))
-    assert _suite_from_args("nav-I", args).changes == 3 and args.out == "x" and args.seeds == 2
-    args, scale = _bench_scale(parse(["bench", "--scale", "paper"]))
-    suite = _suite_from_args("nav-II", args)
-    assert scale == "paper" and args.out == "results/navigation"
-    assert (suite.changes, suite.seeds, suite.iterations) == (20, 5, 500)
+    args, scale = _bench_scale(parse(["bench", "--scale", "quick", "--changes", "3"]))
+    suite = _suite_from_args("nav-I", args)
+    assert scale == "quick" and (suite.changes, suite.seeds, suite.iterations) == (3, 2, 30)
+    # a protocol option given: the user configures the run, the rest stay the paper's
+    args, scale = _bench_scale(parse(["bench", "--changes", "3", "--out", "x"]))
+    suite = _suite_from_args("nav-I", args)
+    assert scale == "paper" and args.out == "x" and (suite.changes, suite.seeds) == (3, 5)
+    for argv, backend in ((["bench", "--scale", "paper"], "cpu"), (["bench"], "gpu")):
+        monkeypatch.setattr(jax, "default_backend", lambda b=backend: b)
+        args, scale = _bench_scale(parse(argv))
+        suite = _suite_from_args("nav-II", args)
+        assert scale == "paper" and args.out == "results/navigation"
+        assert (suite.changes, suite.seeds, suite.iterations) == (20, 5, 500)
 
 
 def test_pretraining_keeps_only_learner_overrides(small_suite):
