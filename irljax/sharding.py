@@ -128,8 +128,9 @@ def _chunked(
     less resumed chunks' loads and the writes that overlapped no computing chunk; a
     pipeline's wall, not the device's busy time). ``timings`` (a dict), if given,
     gets the host's seconds added per step: ``args`` (building and placing a chunk's
-    arguments), ``dispatch`` (the call; where the device takes one program at a time, as
-    the CPU does, it waits there for the chunk before), ``fetch`` (waiting for a chunk and
+    arguments), ``dispatch`` (the call: a program not compiled ahead compiles here, and
+    where the device takes one program at a time, as the CPU does, it waits here for the
+    chunk before), ``fetch`` (waiting for a chunk and
     copying it back), ``write`` (its checkpoint), ``load`` (a resumed chunk's)."""
     computed, seconds = 0, 0.0
     timings = {} if timings is None else timings
