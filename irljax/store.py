@@ -233,9 +233,10 @@ class _lock:
         import fcntl
 
         owner = (os.getpid(), threading.get_ident())
+        made = False
         with _HELD_GUARD:
             for _ in range(5):
-                made = not self.path.parent.exists()
+                made = made or not self.path.parent.exists()
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 self.key = str(self.path.resolve())
                 held = _HELD.get(self.key)
