@@ -95,7 +95,32 @@ def suite_args(suite, out):
         theta,
         _take(plan.methods, idx["method"][sel]),
     )
-    return plan, put_sharded(pre_args, plan.mesh), put_sharded(ad_args, plan.mesh)
+    # the adaptation runs' pretrained policy: pretraining row of the run's (profile, change)
+    row = {int(v): i for i, v in reversed(list(enumerate(needed)))}
+    gather = np.array([row.get(int(v), 0) for v in pc], dtype=np.int32)
+    return (
+        plan,
+        put_sharded(pre_args, plan.mesh),
+        put_sharded(ad_args, plan.mesh),
+        put_sharded(gather, plan.mesh),
+    )
+
+
+def joint_program(plan):
+    """Pretraining and adaptation as ONE program (issue 13 asks whether that pays): the
+    pretraining batch runs, its policies are gathered per adaptation run, and the
+    adaptation batch runs from them, all inside one jit; measured against the two
+    programs the sweep compiles."""
+    pre = jax.vmap(make_adapt(plan.pre_cfg))
+    ad = jax.vmap(make_adapt(plan.cfg))
+
+    def joint(pre_args, ad_args, gather):
+        params, pre_metrics = pre(*pre_args)
+        theta = jax.tree.map(lambda x: x[gather], params)
+        key, env, _, method = ad_args
+        return pre_metrics, ad(key, env, theta, method)
+
+    return jax.jit(joint)
 
 
 def main():
@@ -105,7 +130,9 @@ def main():
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--iterations", type=int, default=5)
     ap.add_argument("--pretrain-iterations", type=int, default=10)
-    ap.add_argument("--programs", default="pretrain,adapt")
+    ap.add_argument(
+        "--programs", default="pretrain,adapt", help="of pretrain,adapt,joint (both in one)"
+    )
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     jax.config.update("jax_enable_compilation_cache", False)
@@ -119,15 +146,16 @@ def main():
             pretrain_iterations=a.pretrain_iterations,
         )
         with tempfile.TemporaryDirectory() as d:
-            plan, pre_args, ad_args = suite_args(suite, os.path.join(d, name))
+            plan, pre_args, ad_args, gather = suite_args(suite, os.path.join(d, name))
         progs = {
-            "pretrain": (make_adapt(plan.pre_cfg), pre_args),
-            "adapt": (make_adapt(plan.cfg), ad_args),
+            "pretrain": (sharded_vmap(make_adapt(plan.pre_cfg), plan.mesh), pre_args),
+            "adapt": (sharded_vmap(make_adapt(plan.cfg), plan.mesh), ad_args),
+            "joint": (joint_program(plan), (pre_args, ad_args, gather)),
         }
         for prog in a.programs.split(","):
             fn, args = progs[prog]
             jax.clear_caches()
-            r = {"suite": name, "program": prog, **measure(sharded_vmap(fn, plan.mesh), args)}
+            r = {"suite": name, "program": prog, **measure(fn, args)}
             print(json.dumps(r), flush=True)
             rows.append(r)
     load = os.getloadavg()
