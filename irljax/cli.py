@@ -173,10 +173,29 @@ def _check_out(out: pathlib.Path) -> None:
 
 def _maybe_distributed(args):
     if getattr(args, "distributed", False):
-        import jax
-
-        jax.distributed.initialize()
+        init_distributed()
     _compilation_cache()
+
+
+def init_distributed() -> None:
+    """``jax.distributed.initialize()`` for ``--distributed``, before any backend starts.
+    On Slurm, Open MPI and TPU pods JAX finds the processes itself; elsewhere set
+    JAX_COORDINATOR_ADDRESS (host:port of process 0) and JAX_NUM_PROCESSES and
+    JAX_PROCESS_ID on every process. CPU processes exchange results through gloo."""
+    import os
+
+    import jax
+
+    kw = {}
+    for var, name in (("JAX_NUM_PROCESSES", "num_processes"), ("JAX_PROCESS_ID", "process_id")):
+        if os.environ.get(var):
+            try:
+                kw[name] = int(os.environ[var])
+            except ValueError:
+                raise SystemExit(f"error: {var}={os.environ[var]!r} is not an integer") from None
+    # CPU-only collectives (a multi-process CPU run); GPU processes use NCCL regardless
+    jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    jax.distributed.initialize(**kw)
 
 
 def _compilation_cache() -> None:

@@ -100,6 +100,6 @@ def add_execution_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup
     e.add_argument(
         "--distributed",
         action="store_true",
-        help="call jax.distributed.initialize() first (multi-host)",
+        help="call jax.distributed.initialize() first (multi-host; outside Slurm/MPI/TPU set JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES, JAX_PROCESS_ID)",
     )
     return e

@@ -217,7 +217,12 @@ class _lock:
     holding it) and the folder too when this lock made it and nothing else was written,
     so a run that fails before its first file leaves nothing behind; a process that
     opened the old file before it went checks, once it holds it, that it is still the
-    file at the path, and otherwise takes the new one."""
+    file at the path, and otherwise takes the new one.
+
+    In a multi-process (multi-host) run the processes write one folder together (shared
+    storage, as orbax's multi-host checkpoints need): process 0 takes the lock and tells
+    the others whether it got it (a collective, so every process enters and leaves the
+    same locks in the same order), and a busy folder stops every process."""
 
     def __init__(self, out: pathlib.Path):
         self.path = pathlib.Path(out) / ".lock"
@@ -230,6 +235,21 @@ class _lock:
         )
 
     def __enter__(self):
+        if jax.process_count() == 1:
+            return self._acquire()
+        from jax.experimental import multihost_utils
+
+        err = None
+        if jax.process_index() == 0:
+            try:
+                self._acquire()
+            except CheckpointError as e:
+                err = e
+        if not bool(multihost_utils.broadcast_one_to_all(np.int32(err is None))):
+            raise err if err is not None else self._busy()
+        return self
+
+    def _acquire(self):
         import fcntl
 
         owner = (os.getpid(), threading.get_ident())
@@ -268,6 +288,8 @@ class _lock:
     def __exit__(self, *exc):
         import fcntl
 
+        if jax.process_index() != 0:  # multi-process: process 0 holds the lock
+            return
         with _HELD_GUARD:
             held = _HELD[self.key]
             held[1] -= 1
