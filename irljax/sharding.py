@@ -93,12 +93,30 @@ def put_sharded(tree, mesh: jax.sharding.Mesh):
     return jax.tree.map(put, tree)
 
 
+def gather_start(tree, mesh: jax.sharding.Mesh):
+    """Multi-process: start copying every shard to every device (what
+    ``multihost_utils.process_allgather`` does before it reads), dispatched right after
+    the chunk that computes ``tree``, so the collective queues behind that chunk and not
+    behind the next one; :func:`to_host` then reads a local copy. One process: ``tree``."""
+    if jax.process_count() == 1:
+        return tree
+    rep = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
+    return jax.jit(lambda t: t, out_shardings=rep)(tree)
+
+
 def to_host(tree):
     """Fetch (possibly multi-host sharded) arrays to numpy on every process."""
     if jax.process_count() > 1:
         from jax.experimental import multihost_utils
 
-        return multihost_utils.process_allgather(tree, tiled=True)
+        def get(x):
+            if x.is_fully_addressable:
+                return np.asarray(x)
+            if x.sharding.is_fully_replicated:  # gathered by gather_start: a local copy
+                return np.asarray(x.addressable_data(0))
+            return multihost_utils.process_allgather(x, tiled=True)
+
+        return jax.tree.map(get, tree)
     return jax.tree.map(np.asarray, tree)
 
 
@@ -180,7 +198,7 @@ def _chunked(
             args = put_sharded(args_for(sel), mesh)
             t_args = time.time()
             timings["args"] += t_args - t0
-            dev = fn(*args)
+            dev = gather_start(fn(*args), mesh)
             timings["dispatch"] += time.time() - t_args
         except BaseException:
             if pending is not None:

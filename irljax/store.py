@@ -65,9 +65,20 @@ _NOT_HASHED = (
 
 
 def _checkpointer():
+    """orbax's PyTree checkpointer. Multi-process: its barriers go through the
+    distributed runtime's client (host-side, ``active_processes`` = every process),
+    not orbax's default device-collective barrier, which would queue behind the chunk
+    in flight and make each checkpoint write wait for the next chunk."""
     import orbax.checkpoint as ocp
 
-    return ocp.PyTreeCheckpointer()
+    if jax.process_count() == 1:
+        return ocp.PyTreeCheckpointer()
+    mp = ocp.options.MultiprocessingOptions(
+        primary_host=0, active_processes=set(range(jax.process_count()))
+    )
+    return ocp.Checkpointer(
+        ocp.PyTreeCheckpointHandler(multiprocessing_options=mp), multiprocessing_options=mp
+    )
 
 
 CHECKSUM_KEY = "sha256"

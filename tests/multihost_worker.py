@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import traceback
 
 port, pid, n, out = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 single = len(sys.argv) > 5 and sys.argv[5] == "single"
@@ -31,7 +32,21 @@ if not single:  # what `irljax run --distributed` does, with the processes named
     )
     init_distributed()
 
+from jax.experimental import multihost_utils  # noqa: E402
+
 from irljax.suites import get_suite  # noqa: E402
+
+# count device-collective gathers (orbax's default barriers are such gathers): issued
+# while a chunk is in flight, they wait for it
+_allgather, blocking = multihost_utils.process_allgather, []
+
+
+def _count(*a, **k):
+    blocking.append("".join(traceback.format_stack(limit=6)[:-1]))
+    return _allgather(*a, **k)
+
+
+multihost_utils.process_allgather = _count
 from irljax.sweep import run_suite  # noqa: E402
 
 suite = get_suite(
@@ -54,6 +69,8 @@ print(
             "devices": len(jax.devices()),
             "local": len(jax.local_devices()),
             "computed": res.summary["runs_computed_this_session"],
+            "blocking_gathers": len(blocking),
+            "where": blocking[:3],
             "avg_return": res.avg_return.tolist(),
         }
     ),

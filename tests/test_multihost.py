@@ -94,6 +94,10 @@ def test_two_processes_give_one_process_s_numbers_and_resume(tmp_path, reference
     # every process gets every run's result, and they are the one-process numbers
     assert got[0]["avg_return"] == got[1]["avg_return"] == ref["avg_return"]
     assert got[0]["computed"] == 4
+    # no device-collective gather or barrier while a chunk is in flight: each chunk's
+    # gather is dispatched behind its own chunk (sharding.gather_start), and orbax's
+    # barriers go through the distributed client (store._checkpointer)
+    assert [g["blocking_gathers"] for g in got] == [0, 0], got[0]["where"]
     assert (out / "runs.csv").read_bytes() == (ref_out / "runs.csv").read_bytes()
     # killed after the first chunk: the second is recomputed, the first loaded
     shutil.rmtree(out / "chunks" / "chunk_00001")
