@@ -193,9 +193,28 @@ def init_distributed() -> None:
                 kw[name] = int(os.environ[var])
             except ValueError:
                 raise SystemExit(f"error: {var}={os.environ[var]!r} is not an integer") from None
-    # CPU-only collectives (a multi-process CPU run); GPU processes use NCCL regardless
-    jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    # CPU collectives of a multi-process CPU run (GPU processes use NCCL regardless):
+    # gloo unless the user chose (jax's default in recent versions; older ones had none)
+    if not os.environ.get("JAX_CPU_COLLECTIVES_IMPLEMENTATION"):
+        try:
+            jax.config.update("jax_cpu_collectives_implementation", "gloo")
+        except (AttributeError, KeyError, ValueError):  # a jax without the option
+            pass
     jax.distributed.initialize(**kw)
+
+
+def _reports_here() -> bool:
+    """Whether this process writes the report: process 0 of a multi-process run, once
+    every process has finished (its runs.csv and summaries are written by process 0
+    before it reaches the barrier); always in a one-process run."""
+    import jax
+
+    if not jax.distributed.is_initialized() or jax.process_count() == 1:
+        return True
+    from jax.experimental import multihost_utils
+
+    multihost_utils.sync_global_devices("irljax: results written")
+    return jax.process_index() == 0
 
 
 def _compilation_cache() -> None:
@@ -288,6 +307,8 @@ def cmd_bench(args) -> int:
     env_ov = _env_overrides(args, suites)
     root = pathlib.Path(args.out)
     _run_all(args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov)
+    if not _reports_here():
+        return 0
     from irljax.report import write_report
 
     paths = write_report(root)
@@ -311,6 +332,8 @@ def cmd_run(args) -> int:
     _validate(suites, method_ov, config_ov, out=out, changes=changes)
     env_ov = _env_overrides(args, suites)
     _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes)
+    if not _reports_here():
+        return 0
     from irljax.report import write_report
 
     for o in [outs[0].parent] if args.report_parent else outs:

@@ -91,7 +91,7 @@ def spec_from_args(args):
 
 
 def cmd_sequence(args) -> int:
-    from irljax.cli import _check_out, _env_overrides, _maybe_distributed, _overrides
+    from irljax.cli import _check_out, _env_overrides, _maybe_distributed, _overrides, _reports_here
     from irljax.cli import _suite_from_args as suite_from_args
 
     if args.changes is None:
@@ -120,6 +120,8 @@ def cmd_sequence(args) -> int:
         env_overrides=env_ov,
         progress=not args.quiet,
     )
+    if not _reports_here():
+        return 0
     root = pathlib.Path(args.report_root) if args.report_root else out
     paths = write_sequence_report(root)
     print(f"results in {out}; report: " + ", ".join(str(p) for p in paths.values()))

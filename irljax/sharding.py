@@ -93,15 +93,21 @@ def put_sharded(tree, mesh: jax.sharding.Mesh):
     return jax.tree.map(put, tree)
 
 
+def _identity(tree):
+    return tree  # one function, so jit compiles the gather once per shape, not per chunk
+
+
 def gather_start(tree, mesh: jax.sharding.Mesh):
     """Multi-process: start copying every shard to every device (what
     ``multihost_utils.process_allgather`` does before it reads), dispatched right after
     the chunk that computes ``tree``, so the collective queues behind that chunk and not
-    behind the next one; :func:`to_host` then reads a local copy. One process: ``tree``."""
+    behind the next one; :func:`to_host` then reads a local copy. One process: ``tree``.
+    The copy (the chunk's outputs, on every device) lives while the next chunk computes:
+    small for the sweep's metrics and policies, but not counted by ``auto_chunk_size``."""
     if jax.process_count() == 1:
         return tree
     rep = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
-    return jax.jit(lambda t: t, out_shardings=rep)(tree)
+    return jax.jit(_identity, out_shardings=rep)(tree)
 
 
 def to_host(tree):

@@ -215,6 +215,11 @@ def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 
 
+def _multi_process() -> bool:
+    """A multi-process run (asked without starting a JAX backend in a one-process one)."""
+    return jax.distributed.is_initialized() and jax.process_count() > 1
+
+
 # lock file -> [open file, depth, owner, made the folder]: the folders this process holds, and who holds them
 _HELD: dict[str, list] = {}
 _HELD_GUARD = threading.Lock()
@@ -246,18 +251,30 @@ class _lock:
         )
 
     def __enter__(self):
-        if jax.process_count() == 1:
+        if not _multi_process():
             return self._acquire()
         from jax.experimental import multihost_utils
 
-        err = None
+        err, busy = None, False
         if jax.process_index() == 0:
             try:
                 self._acquire()
             except CheckpointError as e:
+                err, busy = e, True
+            except BaseException as e:  # any failure: the others must not wait for it
                 err = e
-        if not bool(multihost_utils.broadcast_one_to_all(np.int32(err is None))):
-            raise err if err is not None else self._busy()
+        # 0: locked; 1: busy; 2: process 0 failed otherwise
+        state = 1 if busy else 2 if err is not None else 0
+        state = int(multihost_utils.broadcast_one_to_all(np.int32(state)))
+        if err is not None:
+            raise err
+        if state == 1:
+            raise self._busy()
+        if state == 2:
+            raise CheckpointError(
+                f"{self.path.parent}: process 0 could not take the folder's lock (its "
+                "error says why); nothing was written"
+            )
         return self
 
     def _acquire(self):
@@ -299,7 +316,7 @@ class _lock:
     def __exit__(self, *exc):
         import fcntl
 
-        if jax.process_index() != 0:  # multi-process: process 0 holds the lock
+        if _multi_process() and jax.process_index() != 0:  # process 0 holds the lock
             return
         with _HELD_GUARD:
             held = _HELD[self.key]

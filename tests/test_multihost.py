@@ -1,10 +1,11 @@
 """A sweep over several processes (hosts) with JAX's own distributed runtime, on CPU.
 
 Two processes on this machine, one CPU device each, joined by ``jax.distributed`` through
-a coordinator on localhost (gloo for the CPU collectives): the multi-host path of
-``irljax run --distributed`` (one mesh over every process's devices, arguments placed
-per process, results gathered, checkpoints written together into one folder). The
-reference is one process with two CPU devices: the same mesh shape, so the same programs.
+a coordinator on localhost (gloo for the CPU collectives), each running ``irljax run
+--distributed``: the multi-host path (one mesh over every process's devices, arguments
+placed per process, results gathered, checkpoints written together into one folder,
+the report written once). The reference is one process with two CPU devices: the same
+mesh shape, so the same programs.
 """
 
 from __future__ import annotations
@@ -36,27 +37,28 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def _two_processes(out, timeout=600):
-    port = _port()
-    procs = [
-        subprocess.Popen(
-            [sys.executable, str(WORKER), str(port), str(i), "2", str(out)],
-            env=_env(),
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for i in range(2)
-    ]
-    res = []
-    try:
-        for p in procs:
-            so, se = p.communicate(timeout=timeout)
-            res.append((p.returncode, so, se))
-    finally:
-        for p in procs:
-            p.kill()
+def _run(out, logs: pathlib.Path, timeout=600):
+    """Both processes, their output in files (a full pipe would stall the collectives);
+    one retry with another port if the coordinator's port was taken meanwhile."""
+    for attempt in range(2):
+        port, procs = _port(), []
+        for i in range(2):
+            so, se = logs / f"p{i}-{attempt}.out", logs / f"p{i}-{attempt}.err"
+            with open(so, "w") as fo, open(se, "w") as fe:
+                cmd = [sys.executable, str(WORKER), str(port), str(i), "2", str(out)]
+                procs.append(
+                    (subprocess.Popen(cmd, env=_env(), cwd=ROOT, stdout=fo, stderr=fe), so, se)
+                )
+        try:
+            for p, _, _ in procs:
+                p.wait(timeout=timeout)
+        finally:
+            for p, _, _ in procs:
+                p.kill()
+                p.wait()
+        res = [(p.returncode, so.read_text(), se.read_text()) for p, so, se in procs]
+        if not any("address already in use" in se.lower() for _, _, se in res):
+            return res
     return res
 
 
@@ -83,7 +85,7 @@ def test_two_processes_give_one_process_s_numbers_and_resume(tmp_path, reference
     ref_out, ref = reference
     assert (ref["processes"], ref["devices"]) == (1, 2)
     out = tmp_path / "nav-I"
-    runs = _two_processes(out)
+    runs = _run(out, tmp_path)
     for rc, _, se in runs:
         assert rc == 0, se[-3000:]
     got = [_json(so) for _, so, _ in runs]
@@ -91,23 +93,22 @@ def test_two_processes_give_one_process_s_numbers_and_resume(tmp_path, reference
         (0, 2, 2, 1),
         (1, 2, 2, 1),
     ]
-    # every process gets every run's result, and they are the one-process numbers
-    assert got[0]["avg_return"] == got[1]["avg_return"] == ref["avg_return"]
-    assert got[0]["computed"] == 4
     # no device-collective gather or barrier while a chunk is in flight: each chunk's
     # gather is dispatched behind its own chunk (sharding.gather_start), and orbax's
     # barriers go through the distributed client (store._checkpointer)
     assert [g["blocking_gathers"] for g in got] == [0, 0], got[0]["where"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["devices"] == 2 and summary["runs_computed_this_session"] == 4
     assert (out / "runs.csv").read_bytes() == (ref_out / "runs.csv").read_bytes()
+    assert (out / "tables.md").is_file()  # the report, written by process 0 at the end
     # killed after the first chunk: the second is recomputed, the first loaded
     shutil.rmtree(out / "chunks" / "chunk_00001")
     (out / "runs.csv").unlink()
-    runs = _two_processes(out)
+    runs = _run(out, tmp_path)
     for rc, _, se in runs:
         assert rc == 0, se[-3000:]
-    again = [_json(so) for _, so, _ in runs]
-    assert [g["computed"] for g in again] == [2, 2]
-    assert again[0]["avg_return"] == again[1]["avg_return"] == ref["avg_return"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs_computed_this_session"] == 2
     assert (out / "runs.csv").read_bytes() == (ref_out / "runs.csv").read_bytes()
 
 
@@ -116,8 +117,8 @@ def test_a_busy_folder_stops_every_process_before_anything_is_written(tmp_path):
     out.mkdir()
     with open(out / ".lock", "a") as f:  # another irljax process holds the folder
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        runs = _two_processes(out, timeout=300)
+        runs = _run(out, tmp_path, timeout=300)
     for rc, _, se in runs:
-        assert rc != 0
+        assert rc == 2, se[-2000:]
         assert "being written by another irljax process" in se, se[-2000:]
     assert sorted(p.name for p in out.iterdir()) == [".lock"]
