@@ -1,0 +1,67 @@
+"""Paired differences between methods of a results folder: per change, one method's
+seed-mean score (mean target return over all iterations) minus another's, then mean +-
+s.e. over the changes (the statistic of the report's ordering check, for any pair).
+
+    python benchmarks/paired.py RESULTS_DIR --profile paper \
+        --pairs pr:pretrained,iw:pretrained,iw:proposed-ref [--from-iteration K] [--out F]
+
+--from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
+
+RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parquet).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+from irljax.report import stats
+from irljax.report.compare import Z, verdict
+from irljax.report.load import load_results
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("results")
+    ap.add_argument("--profile", required=True)
+    ap.add_argument("--pairs", required=True, help="comma-separated A:B (A minus B)")
+    ap.add_argument("--from-iteration", type=int, default=0)
+    ap.add_argument("--out", default=None, help="also write the markdown table here")
+    a = ap.parse_args()
+    pairs = [p.split(":") for p in a.pairs.split(",")]
+    if any(len(p) != 2 for p in pairs):
+        ap.exit(2, f"paired: error: --pairs wants A:B,C:D, got {a.pairs!r}\n")
+    try:
+        df = load_results(pathlib.Path(a.results))
+    except (OSError, ValueError) as e:
+        ap.exit(2, f"paired: error: {e}\n")
+    if a.profile not in set(df["profile"]):
+        ap.exit(2, f"paired: error: no profile {a.profile!r} in {a.results}\n")
+    if a.from_iteration:
+        df = df[df["iteration"] >= a.from_iteration]
+    changes = stats.change_scores(df)
+    suites = sorted(df["suite"].unique())
+    lines = [
+        "| A - B | " + " | ".join(suites) + " |",
+        "|---|" + "---|" * len(suites),
+    ]
+    for x, y in pairs:
+        cells = []
+        for s in suites:
+            m, se, n = stats.paired_difference(changes, a.profile, s, x, y)
+            cells.append("-" if n == 0 else f"{m:+.2f} +- {se:.2f} ({verdict(m, se)}, n={n})")
+        lines.append(f"| {x} - {y} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + (
+        f"\n\nProfile `{a.profile}`, iterations {a.from_iteration}.. ; per change, seed-mean "
+        "scores; mean +- s.e. over the "
+        f"changes (n); holds / fails: more than {Z:g} s.e. above / below 0, else tie.\n"
+    )
+    print(text)
+    if a.out:
+        pathlib.Path(a.out).write_text(text)
+
+
+if __name__ == "__main__":
+    main()
