@@ -1,0 +1,82 @@
+"""benchmarks/paired.py: paired differences per change, on a run table built by hand."""
+
+from __future__ import annotations
+
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def _runs(folder: pathlib.Path) -> None:
+    rows = []
+    # per change, b scores 10 * change; a scores b + (1, 2, 3)[change] over iterations 1..,
+    # and b + 100 at iteration 0 (an outlier that --from-iteration 1 leaves out)
+    for change in range(3):
+        for method, off in (("a", change + 1.0), ("b", 0.0)):
+            for seed in range(2):
+                for it in range(3):
+                    r = 10.0 * change + off + (100.0 if method == "a" and it == 0 else 0.0)
+                    rows.append(
+                        dict(
+                            suite="s",
+                            env="e",
+                            profile="paper",
+                            method=method,
+                            change=change,
+                            seed=seed,
+                            iteration=it,
+                            avg_return=r,
+                            behaviour_return=r,
+                            behaviour="target",
+                            grad_norm=0.0,
+                            ess=1.0,
+                            finite=True,
+                            diverged_run=False,
+                        )
+                    )
+    folder.mkdir(parents=True)
+    pd.DataFrame(rows).to_csv(folder / "runs.csv", index=False)
+
+
+def _paired(*args):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "paired.py"), *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+
+
+def test_paired_difference_per_change_and_from_an_iteration(tmp_path):
+    _runs(tmp_path / "s")
+    out = tmp_path / "p.md"
+    r = _paired(
+        str(tmp_path),
+        "--profile",
+        "paper",
+        "--pairs",
+        "a:b",
+        "--from-iteration",
+        "1",
+        "--out",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    se = np.std([1.0, 2.0, 3.0], ddof=1) / np.sqrt(3)
+    assert f"| a - b | +2.00 +- {se:.2f} (holds, n=3) |" in out.read_text()
+    # with iteration 0 the outlier adds 100 / 3 to every change's score
+    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b")
+    assert f"+{2 + 100 / 3:.2f} +- {se:.2f}" in r.stdout, r.stdout
+
+
+def test_paired_bad_input_is_a_clear_error(tmp_path):
+    _runs(tmp_path / "s")
+    r = _paired(str(tmp_path), "--profile", "nope", "--pairs", "a:b")
+    assert r.returncode == 2 and "no profile 'nope'" in r.stderr
+    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a-b")
+    assert r.returncode == 2 and "A:B" in r.stderr
