@@ -16,8 +16,9 @@ import argparse
 import pathlib
 
 from irljax.report import stats
-from irljax.report.compare import Z, verdict
+from irljax.report.compare import Z, diff_text, verdict
 from irljax.report.load import load_results
+from irljax.report.tables import markdown_table
 
 
 def main() -> None:
@@ -43,17 +44,14 @@ def main() -> None:
         df = df[df["iteration"] >= a.from_iteration]
     changes = stats.change_scores(df)
     suites = sorted(df["suite"].unique())
-    lines = [
-        "| A - B | " + " | ".join(suites) + " |",
-        "|---|" + "---|" * len(suites),
-    ]
+    rows = []
     for x, y in pairs:
         cells = []
         for s in suites:
             m, se, n = stats.paired_difference(changes, a.profile, s, x, y)
-            cells.append("-" if n == 0 else f"{m:+.2f} +- {se:.2f} ({verdict(m, se)}, n={n})")
-        lines.append(f"| {x} - {y} | " + " | ".join(cells) + " |")
-    text = "\n".join(lines) + (
+            cells.append("-" if n == 0 else diff_text(m, se, f"{verdict(m, se)}, n={n}"))
+        rows.append([f"{x} - {y}", *cells])
+    text = markdown_table(["A - B", *suites], rows) + (
         f"\n\nProfile `{a.profile}`, iterations {a.from_iteration}.. ; per change, seed-mean "
         "scores; mean +- s.e. over the "
         f"changes (n); holds / fails: more than {Z:g} s.e. above / below 0, else tie.\n"

@@ -209,7 +209,9 @@ def _reports_here() -> bool:
     before it reaches the barrier); always in a one-process run."""
     import jax
 
-    if not jax.distributed.is_initialized() or jax.process_count() == 1:
+    from irljax.store import _multi_process
+
+    if not _multi_process():
         return True
     from jax.experimental import multihost_utils
 

@@ -71,7 +71,7 @@ def _checkpointer():
     in flight and make each checkpoint write wait for the next chunk."""
     import orbax.checkpoint as ocp
 
-    if jax.process_count() == 1:
+    if not _multi_process():
         return ocp.PyTreeCheckpointer()
     mp = ocp.options.MultiprocessingOptions(
         primary_host=0, active_processes=set(range(jax.process_count()))

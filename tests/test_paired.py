@@ -7,40 +7,25 @@ import subprocess
 import sys
 
 import numpy as np
-import pandas as pd
+from test_report import make_runs
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 def _runs(folder: pathlib.Path) -> None:
-    rows = []
-    # per change, b scores 10 * change; a scores b + (1, 2, 3)[change] over iterations 1..,
-    # and b + 100 at iteration 0 (an outlier that --from-iteration 1 leaves out)
+    # per change, b scores 10 * change and a scores b + (1, 2, 3)[change] (make_runs adds
+    # the same +-1 wiggle to both); a also gets +100 at iteration 0, an outlier that
+    # --from-iteration 1 leaves out
+    scores = {}
     for change in range(3):
-        for method, off in (("a", change + 1.0), ("b", 0.0)):
-            for seed in range(2):
-                for it in range(3):
-                    r = 10.0 * change + off + (100.0 if method == "a" and it == 0 else 0.0)
-                    rows.append(
-                        dict(
-                            suite="s",
-                            env="e",
-                            profile="paper",
-                            method=method,
-                            change=change,
-                            seed=seed,
-                            iteration=it,
-                            avg_return=r,
-                            behaviour_return=r,
-                            behaviour="target",
-                            grad_norm=0.0,
-                            ess=1.0,
-                            finite=True,
-                            diverged_run=False,
-                        )
-                    )
+        for seed in range(2):
+            scores[("a", change, seed)] = 10.0 * change + change + 1.0
+            scores[("b", change, seed)] = 10.0 * change
+    df = make_runs("s", scores, iterations=3)
+    df.loc[(df["method"] == "a") & (df["iteration"] == 0), "avg_return"] += 100.0
+    df["profile"] = "paper"
     folder.mkdir(parents=True)
-    pd.DataFrame(rows).to_csv(folder / "runs.csv", index=False)
+    df.to_csv(folder / "runs.csv", index=False)
 
 
 def _paired(*args):
