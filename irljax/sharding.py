@@ -102,8 +102,10 @@ def gather_start(tree, mesh: jax.sharding.Mesh):
     ``multihost_utils.process_allgather`` does before it reads), dispatched right after
     the chunk that computes ``tree``, so the collective queues behind that chunk and not
     behind the next one; :func:`to_host` then reads a local copy. One process: ``tree``.
-    The copy (the chunk's outputs, on every device) lives while the next chunk computes:
-    small for the sweep's metrics and policies, but not counted by ``auto_chunk_size``."""
+    The copy (the chunk's outputs, on every device) lives while the next chunk computes.
+    ``plan.auto_chunk_size`` covers it: it budgets a whole chunk's rollout buffers as if
+    on one device, while a device holds 1/n_devices of them plus this copy (metrics and
+    policies, tens of KB a run against MBs of buffers a run)."""
     if jax.process_count() == 1:
         return tree
     rep = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
