@@ -6,6 +6,9 @@ s.e. over the changes (the statistic of the report's ordering check, for any pai
         --pairs pr:pretrained,iw:pretrained,iw:proposed-ref [--from-iteration K] [--out F]
 
 --from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
+--also DIR@TAG (repeatable): another results folder of the same suites, changes and seeds
+(e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
+`--pairs proposed@TAG:proposed` pairs one factor across the two folders by change.
 
 RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parquet).
 """
@@ -14,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+
+import pandas as pd
 
 from irljax.report import stats
 from irljax.report.compare import Z, diff_text, verdict
@@ -30,12 +35,29 @@ def main() -> None:
     ap.add_argument("--pairs", required=True, help="comma-separated A:B (A minus B)")
     ap.add_argument("--from-iteration", type=int, default=0)
     ap.add_argument("--out", default=None, help="also write the markdown table here")
+    ap.add_argument(
+        "--also",
+        action="append",
+        default=[],
+        metavar="DIR@TAG",
+        help="another results folder; its methods become METHOD@TAG",
+    )
     a = ap.parse_args()
     pairs = [p.split(":") for p in a.pairs.split(",")]
     if any(len(p) != 2 for p in pairs):
         ap.exit(2, f"paired: error: --pairs wants A:B,C:D, got {a.pairs!r}\n")
+    extra = []
+    for item in a.also:
+        folder, sep, tag = item.rpartition("@")
+        if not sep or not folder or not tag or "/" in tag:
+            ap.exit(2, f"paired: error: --also wants DIR@TAG, got {item!r}\n")
+        extra.append((pathlib.Path(folder), tag))
     try:
         df = load_results(pathlib.Path(a.results))
+        for folder, tag in extra:
+            more = load_results(folder)
+            more["method"] = more["method"].astype(str) + "@" + tag
+            df = pd.concat([df, more], ignore_index=True)
     except (OSError, ValueError) as e:
         ap.exit(2, f"paired: error: {e}\n")
     if a.profile not in set(df["profile"]):

@@ -59,6 +59,34 @@ def test_paired_difference_per_change_and_from_an_iteration(tmp_path):
     assert f"+{2 + 100 / 3:.2f} +- {se:.2f}" in r.stdout, r.stdout
 
 
+def test_paired_across_two_folders_by_change(tmp_path):
+    # the second folder: the same run with b raised by (5, 0, 1)[change]
+    _runs(tmp_path / "one" / "s")
+    df = make_runs(
+        "s", {("b", c, s): 10.0 * c + (5.0, 0.0, 1.0)[c] for c in range(3) for s in range(2)}
+    )
+    df["profile"] = "paper"
+    (tmp_path / "two" / "s").mkdir(parents=True)
+    df.to_csv(tmp_path / "two" / "s" / "runs.csv", index=False)
+    r = _paired(
+        str(tmp_path / "one"),
+        "--also",
+        f"{tmp_path / 'two'}@up",
+        "--profile",
+        "paper",
+        "--pairs",
+        "b@up:b,a:b@up",
+    )
+    assert r.returncode == 0, r.stderr
+    se = np.std([5.0, 0.0, 1.0], ddof=1) / np.sqrt(3)
+    assert f"| b@up - b | +2.00 +- {se:.2f} (tie, n=3) |" in r.stdout, r.stdout
+    # a - b@up per change: (1, 2, 3) - (5, 0, 1) = (-4, 2, 2), plus a's outlier's 100 / 3
+    se2 = np.std([-4.0, 2.0, 2.0], ddof=1) / np.sqrt(3)
+    assert f"| a - b@up | +{100 / 3:.2f} +- {se2:.2f} (holds, n=3) |" in r.stdout, r.stdout
+    r = _paired(str(tmp_path / "one"), "--also", "notag", "--profile", "paper", "--pairs", "a:b")
+    assert r.returncode == 2 and "DIR@TAG" in r.stderr
+
+
 def test_paired_bad_input_is_a_clear_error(tmp_path):
     _runs(tmp_path / "s")
     r = _paired(str(tmp_path), "--profile", "nope", "--pairs", "a:b")
