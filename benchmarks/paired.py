@@ -8,7 +8,9 @@ s.e. over the changes (the statistic of the report's ordering check, for any pai
 --from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
 --also DIR@TAG (repeatable): another results folder of the same suites, changes and seeds
 (e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
-`--pairs proposed@TAG:proposed` pairs one factor across the two folders by change.
+`--pairs proposed@TAG:proposed` pairs one factor across the two folders by change. Where
+both folders hold a suite's manifest.json, its env, suite seed and number of changes
+must agree (they fix the changes drawn), else it is an error.
 
 RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parquet).
 """
@@ -16,6 +18,7 @@ RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parque
 from __future__ import annotations
 
 import argparse
+import json
 import pathlib
 
 import pandas as pd
@@ -24,6 +27,39 @@ from irljax.report import stats
 from irljax.report.compare import Z, diff_text, verdict
 from irljax.report.load import load_results
 from irljax.report.tables import markdown_table
+
+#: the manifest's suite fields that fix which changes are drawn
+SAME_DRAW = ("env", "seed", "changes")
+
+
+def _draws(root: pathlib.Path) -> dict[str, dict]:
+    """suite name -> its manifest's SAME_DRAW fields, for every suite folder under
+    ``root`` (itself included) that has a readable manifest.json."""
+    out = {}
+    for d in [root, *sorted(p for p in root.iterdir() if p.is_dir())]:
+        path = d / "manifest.json"
+        if not path.is_file():
+            continue
+        try:
+            suite = json.loads(path.read_text())["suite"]
+        except (ValueError, KeyError, TypeError) as e:
+            raise ValueError(f"{path} is not a readable manifest ({e})") from e
+        out[str(suite.get("name", d.name))] = {k: suite.get(k) for k in SAME_DRAW}
+    return out
+
+
+def check_same_draws(main: pathlib.Path, other: pathlib.Path) -> None:
+    """Raise ValueError when a suite in both folders was drawn with other changes."""
+    a, b = _draws(main), _draws(other)
+    for name in sorted(set(a) & set(b)):
+        bad = [
+            f"{k}: {a[name][k]!r} vs {b[name][k]!r}" for k in SAME_DRAW if a[name][k] != b[name][k]
+        ]
+        if bad:
+            raise ValueError(
+                f"suite {name!r} of {other} was not drawn like the one in {main} "
+                f"({'; '.join(bad)}); pairing by change would compare different changes"
+            )
 
 
 def main() -> None:
@@ -55,6 +91,7 @@ def main() -> None:
     try:
         df = load_results(pathlib.Path(a.results))
         for folder, tag in extra:
+            check_same_draws(pathlib.Path(a.results), folder)
             more = load_results(folder)
             more["method"] = more["method"].astype(str) + "@" + tag
             df = pd.concat([df, more], ignore_index=True)

@@ -209,9 +209,9 @@ def _reports_here() -> bool:
     before it reaches the barrier); always in a one-process run."""
     import jax
 
-    from irljax.store import _multi_process
+    from irljax.store import multi_process
 
-    if not _multi_process():
+    if not multi_process():
         return True
     from jax.experimental import multihost_utils
 

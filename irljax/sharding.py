@@ -10,7 +10,7 @@ import time
 import jax
 import numpy as np
 
-from irljax.store import exists, load_tree, save_tree
+from irljax.store import exists, load_tree, multi_process, save_tree
 
 RUN_AXIS = "runs"
 
@@ -106,7 +106,7 @@ def gather_start(tree, mesh: jax.sharding.Mesh):
     ``plan.auto_chunk_size`` covers it: it budgets a whole chunk's rollout buffers as if
     on one device, while a device holds 1/n_devices of them plus this copy (metrics and
     policies, tens of KB a run against MBs of buffers a run)."""
-    if jax.process_count() == 1:
+    if not multi_process():
         return tree
     rep = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
     return jax.jit(_identity, out_shardings=rep)(tree)
@@ -114,7 +114,7 @@ def gather_start(tree, mesh: jax.sharding.Mesh):
 
 def to_host(tree):
     """Fetch (possibly multi-host sharded) arrays to numpy on every process."""
-    if jax.process_count() > 1:
+    if multi_process():
         from jax.experimental import multihost_utils
 
         def get(x):

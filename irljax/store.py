@@ -71,7 +71,7 @@ def _checkpointer():
     in flight and make each checkpoint write wait for the next chunk."""
     import orbax.checkpoint as ocp
 
-    if not _multi_process():
+    if not multi_process():
         return ocp.PyTreeCheckpointer()
     mp = ocp.options.MultiprocessingOptions(
         primary_host=0, active_processes=set(range(jax.process_count()))
@@ -113,7 +113,7 @@ def save_tree(path: pathlib.Path, tree: dict) -> None:
 def exists(path: pathlib.Path) -> bool:
     """``path.exists()`` as seen by process 0, the same answer on every process."""
     found = path.exists()
-    if jax.process_count() > 1:
+    if multi_process():
         from jax.experimental import multihost_utils
 
         found = bool(multihost_utils.broadcast_one_to_all(np.int32(found)))
@@ -215,7 +215,7 @@ def _jsonable(x):
     return json.loads(json.dumps(x, default=str))
 
 
-def _multi_process() -> bool:
+def multi_process() -> bool:
     """A multi-process run (asked without starting a JAX backend in a one-process one)."""
     return jax.distributed.is_initialized() and jax.process_count() > 1
 
@@ -251,7 +251,7 @@ class _lock:
         )
 
     def __enter__(self):
-        if not _multi_process():
+        if not multi_process():
             return self._acquire()
         from jax.experimental import multihost_utils
 
@@ -316,7 +316,7 @@ class _lock:
     def __exit__(self, *exc):
         import fcntl
 
-        if _multi_process() and jax.process_index() != 0:  # process 0 holds the lock
+        if multi_process() and jax.process_index() != 0:  # process 0 holds the lock
             return
         with _HELD_GUARD:
             held = _HELD[self.key]

@@ -93,3 +93,21 @@ def test_paired_bad_input_is_a_clear_error(tmp_path):
     assert r.returncode == 2 and "no profile 'nope'" in r.stderr
     r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a-b")
     assert r.returncode == 2 and "A:B" in r.stderr
+
+
+def test_paired_across_folders_refuses_other_draws(tmp_path):
+    # the same run tables, but the second folder's manifest says another suite seed: the
+    # changes it drew are not the first folder's, so pairing by change is an error
+    import json
+
+    for name, seed in (("one", 0), ("two", 3)):
+        _runs(tmp_path / name / "s")
+        manifest = {"suite": {"name": "s", "env": "point", "seed": seed, "changes": 3}}
+        (tmp_path / name / "s" / "manifest.json").write_text(json.dumps(manifest))
+    args = ["--profile", "paper", "--pairs", "a@x:a"]
+    r = _paired(str(tmp_path / "one"), "--also", f"{tmp_path / 'two'}@x", *args)
+    assert r.returncode == 2 and "seed: 0 vs 3" in r.stderr, r.stderr
+    manifest = {"suite": {"name": "s", "env": "point", "seed": 0, "changes": 3}}
+    (tmp_path / "two" / "s" / "manifest.json").write_text(json.dumps(manifest))
+    r = _paired(str(tmp_path / "one"), "--also", f"{tmp_path / 'two'}@x", *args)
+    assert r.returncode == 0 and "| a@x - a | +0.00 +- 0.00" in r.stdout, r.stderr + r.stdout
