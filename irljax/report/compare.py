@@ -119,9 +119,9 @@ def ordering_section(df: pd.DataFrame, cells: pd.DataFrame) -> str | None:
         "Paired differences: per change, one method's seed-mean score minus the other's; "
         f"mean {PM} s.e. over the changes that have both. holds / fails: the difference is "
         f"more than {Z:g} s.e. above / below 0 in the paper's direction; tie: within "
-        f"{Z:g} s.e. PRPG's place: the sign of PRPG - Random that the paper prints (it "
-        "is below Random on Types I and III, above on Type II), and PRPG's rank among "
-        "Random, Pretrained, PRPG and Proposed (1 = best)."
+        f"{Z:g} s.e. PRPG's place: PRPG - Random against the sign the paper prints in "
+        "that column (paper + / -), and PRPG's "
+        "rank among Random, Pretrained, PRPG and Proposed (1 = best)."
     )
     return "## Does the paper's ordering hold?\n\n" + "\n\n".join(blocks) + "\n\n" + note
 
