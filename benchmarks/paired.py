@@ -25,7 +25,7 @@ import pandas as pd
 
 from irljax.report import stats
 from irljax.report.compare import Z, diff_text, verdict
-from irljax.report.load import load_results
+from irljax.report.load import load_results, results_dirs
 from irljax.report.tables import markdown_table
 
 #: the manifest's suite fields that fix which changes are drawn
@@ -33,10 +33,10 @@ SAME_DRAW = ("env", "seed", "changes")
 
 
 def _draws(root: pathlib.Path) -> dict[str, dict]:
-    """suite name -> its manifest's SAME_DRAW fields, for every suite folder under
-    ``root`` (itself included) that has a readable manifest.json."""
+    """suite name -> its manifest's SAME_DRAW fields, for every suite folder
+    :func:`load_results` reads under ``root`` that has a manifest.json."""
     out = {}
-    for d in [root, *sorted(p for p in root.iterdir() if p.is_dir())]:
+    for d in results_dirs(root):
         path = d / "manifest.json"
         if not path.is_file():
             continue
@@ -48,13 +48,13 @@ def _draws(root: pathlib.Path) -> dict[str, dict]:
     return out
 
 
-def check_same_draws(main: pathlib.Path, other: pathlib.Path) -> None:
-    """Raise ValueError when a suite in both folders was drawn with other changes."""
-    a, b = _draws(main), _draws(other)
-    for name in sorted(set(a) & set(b)):
-        bad = [
-            f"{k}: {a[name][k]!r} vs {b[name][k]!r}" for k in SAME_DRAW if a[name][k] != b[name][k]
-        ]
+def check_same_draws(main: pathlib.Path, draws: dict[str, dict], other: pathlib.Path) -> None:
+    """Raise ValueError when a suite of ``other`` was drawn with other changes than the
+    same suite in ``main`` (whose :func:`_draws` are ``draws``)."""
+    theirs = _draws(other)
+    for name in sorted(set(draws) & set(theirs)):
+        a, b = draws[name], theirs[name]
+        bad = [f"{k}: {a[k]!r} vs {b[k]!r}" for k in SAME_DRAW if a[k] != b[k]]
         if bad:
             raise ValueError(
                 f"suite {name!r} of {other} was not drawn like the one in {main} "
@@ -89,10 +89,12 @@ def main() -> None:
             ap.exit(2, f"paired: error: --also wants DIR@TAG, got {item!r}\n")
         extra.append((pathlib.Path(folder), tag))
     try:
-        df = load_results(pathlib.Path(a.results))
+        root = pathlib.Path(a.results)
+        df = load_results(root)
+        draws = _draws(root) if extra else {}
         for folder, tag in extra:
-            check_same_draws(pathlib.Path(a.results), folder)
-            more = load_results(folder)
+            more = load_results(folder)  # first: its errors name a missing folder
+            check_same_draws(root, draws, folder)
             more["method"] = more["method"].astype(str) + "@" + tag
             df = pd.concat([df, more], ignore_index=True)
     except (OSError, ValueError) as e:

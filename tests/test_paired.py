@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import pathlib
 import subprocess
 import sys
@@ -98,8 +99,6 @@ def test_paired_bad_input_is_a_clear_error(tmp_path):
 def test_paired_across_folders_refuses_other_draws(tmp_path):
     # the same run tables, but the second folder's manifest says another suite seed: the
     # changes it drew are not the first folder's, so pairing by change is an error
-    import json
-
     for name, seed in (("one", 0), ("two", 3)):
         _runs(tmp_path / name / "s")
         manifest = {"suite": {"name": "s", "env": "point", "seed": seed, "changes": 3}}

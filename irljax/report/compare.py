@@ -120,8 +120,8 @@ def ordering_section(df: pd.DataFrame, cells: pd.DataFrame) -> str | None:
         f"mean {PM} s.e. over the changes that have both. holds / fails: the difference is "
         f"more than {Z:g} s.e. above / below 0 in the paper's direction; tie: within "
         f"{Z:g} s.e. PRPG's place: PRPG - Random against the sign the paper prints in "
-        "that column (paper + / -), and PRPG's "
-        "rank among Random, Pretrained, PRPG and Proposed (1 = best)."
+        "that column (paper + / -), and PRPG's rank among Random, Pretrained, PRPG and "
+        "Proposed (1 = best)."
     )
     return "## Does the paper's ordering hold?\n\n" + "\n\n".join(blocks) + "\n\n" + note
 
