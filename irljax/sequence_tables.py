@@ -27,6 +27,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from irljax.store import CSV_FLOAT_FORMAT
 from irljax.sequence_plan import SeqPlan
 from irljax.stream import detection_summary
 
@@ -238,7 +239,7 @@ def mean_curves(plan: SeqPlan, gathered):
 
 def _write_frame(df, path: pathlib.Path) -> list[pathlib.Path]:
     tmp = path.with_suffix(".tmp")
-    df.to_csv(tmp, index=False, float_format="%.5g")
+    df.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT)
     os.replace(tmp, path)
     written = [path]
     try:

@@ -364,11 +364,17 @@ def tidy_frame(plan, gathered):
     )
 
 
+# Seven significant digits: a float32 return such as -127.9432 keeps its 4th decimal in
+# runs.csv, so tables recomputed from the csv (or its committed .csv.gz copy) agree with
+# runs.parquet to 1e-4 (``%.5g`` rounded returns above 100 to 0.01).
+CSV_FLOAT_FORMAT = "%.7g"
+
+
 def write_tidy(path: pathlib.Path, plan, gathered) -> None:
     """runs.csv (and runs.parquet where pyarrow is installed), written atomically."""
     df = tidy_frame(plan, gathered)
     tmp = path.with_suffix(".tmp")
-    df.to_csv(tmp, index=False, float_format="%.5g")
+    df.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT)
     os.replace(tmp, path)
     try:
         import pyarrow  # noqa: F401

@@ -273,6 +273,16 @@ def test_write_tidy_csv_and_parquet(tmp_path):
     assert not list(tmp_path.glob("*.tmp"))
 
 
+def test_write_tidy_csv_keeps_four_decimals_above_100(tmp_path):
+    """A return of -127.9432 keeps its 4th decimal in runs.csv (``%.5g`` wrote -127.94), so
+    tables recomputed from the csv agree with runs.parquet to 1e-4."""
+    plan, gathered, R, J = _plan()
+    gathered = dict(gathered, avg_return=np.float32(-127.94321) - gathered["avg_return"] / 7)
+    S.write_tidy(tmp_path / "runs.csv", plan, gathered)
+    csv = pd.read_csv(tmp_path / "runs.csv")
+    np.testing.assert_allclose(csv["avg_return"], gathered["avg_return"].ravel(), rtol=0, atol=1e-4)
+
+
 def test_write_json_atomic(tmp_path):
     S.write_json(tmp_path / "s.json", {"a": [1, 2]})
     assert json.loads((tmp_path / "s.json").read_text()) == {"a": [1, 2]}
