@@ -27,8 +27,8 @@ from typing import Any
 import jax
 import numpy as np
 
-from irljax.store import CSV_FLOAT_FORMAT
 from irljax.sequence_plan import SeqPlan
+from irljax.store import CSV_FLOAT_FORMAT
 from irljax.stream import detection_summary
 
 REFERENCE = "random"
