@@ -1,0 +1,239 @@
+"""The authors' stored demo curves (HeyuanMingong/irl_cs) beside the paper's tables.
+
+The authors' repository ships, for every domain, the learning curves of one demo trial
+(one environment change, one seed: "All the scripts deal with one demo trial", their
+README): ``output/<domain>/<method>.npy`` (the average return per adaptation iteration
+of Random, Pretrained, PRPG and Proposed = ``priw``; navigation also PR and IW) and
+``saves/<domain>/rewards_pretrained.npy`` (the pretraining curve on the old
+environment). Their shell scripts (``<domain>.sh``) name the change and the iterations.
+
+This script reads those files straight from a clone or a bare git directory of their
+repository (``git show``, so a snapshot without a work tree will do), writes them as one
+tidy table, and summarises each curve the way Tables I-V score a run (the mean over all
+iterations), beside the paper's printed numbers (``irljax.report.paper.PAPER``):
+
+    python benchmarks/authors_curves.py --repo /path/to/irl_cs --out DIR
+
+Writes ``DIR/curves.csv.gz`` (domain, suite, method, iteration, return; pandas),
+``DIR/summary.csv`` (one row per curve: first, mean, last-10 mean, iterations, the
+paper's mean and s.e.), ``DIR/summary.md`` and ``DIR/curves.png`` (one panel per domain).
+A demo trial is one change and one seed, against the paper's 20 changes x 5 seeds: it
+says what their code does on that change, not what its mean over changes is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from irljax.report.paper import METHOD_LABELS, PAPER  # noqa: E402
+
+# their folder -> (our suite, the change their script makes)
+DOMAINS = {
+    "navi_v1": ("nav-I", "goal (0.25, 0.25) -> (0, -0.25)"),
+    "navi_v2": ("nav-II", "the three puddles move (navigation_v2.sh)"),
+    "navi_v3": ("nav-III", "goal and puddles move (navigation_v3.sh)"),
+    "reacher_v1": ("reacher-I", "target (0.1, 0.1) -> (0, 0.14)"),
+    "reacher_v2": ("reacher-II", "asset reacher_0 -> reacher_2 (--task 0 -> 2)"),
+    "reacher_v3": ("reacher-III", "target (0.1, 0.1), asset 0 -> target (0.14, 0), asset 5"),
+    "swimmer": ("swimmer", "v_goal 1.0 -> 0.7"),
+    "hopper": ("hopper-released", "v_goal 1.0 -> 1.6 (the released reward, positive)"),
+    "cheetah": ("halfcheetah", "v_goal 1.0 -> 0.4"),
+}
+# their file name -> our method name
+METHODS = {
+    "random": "random",
+    "pretrained": "pretrained",
+    "prpg": "prpg",
+    "pr": "pr",
+    "iw": "iw",
+    "priw": "proposed",
+}
+PRETRAIN = "pretraining (old env)"
+COLOURS = {
+    "random": "tab:blue",
+    "pretrained": "tab:orange",
+    "prpg": "tab:green",
+    "pr": "tab:purple",
+    "iw": "tab:pink",
+    "proposed": "tab:red",
+    PRETRAIN: "tab:gray",
+}
+
+
+class RepoError(Exception):
+    pass
+
+
+def _git_dir(repo: pathlib.Path) -> list[str]:
+    """``git`` arguments that address ``repo``: a work tree or a bare git directory."""
+    if (repo / ".git").exists():
+        return ["git", "-C", str(repo)]
+    if (repo / "HEAD").exists() and (repo / "objects").exists():
+        return ["git", "--git-dir", str(repo)]
+    raise RepoError(f"{repo} is neither a clone nor a git directory of HeyuanMingong/irl_cs")
+
+
+def _list(git: list[str]) -> list[str]:
+    out = subprocess.run(
+        [*git, "ls-tree", "-r", "--name-only", "HEAD"], capture_output=True, text=True
+    )
+    if out.returncode:
+        raise RepoError(f"git ls-tree failed: {out.stderr.strip()}")
+    return out.stdout.split()
+
+
+def _load(git: list[str], path: str) -> np.ndarray:
+    blob = subprocess.run([*git, "show", f"HEAD:{path}"], capture_output=True)
+    if blob.returncode:
+        raise RepoError(f"git show HEAD:{path} failed: {blob.stderr.decode().strip()}")
+    arr = np.asarray(np.load(io.BytesIO(blob.stdout), allow_pickle=False), dtype=float)
+    return arr.ravel()
+
+
+def read_curves(repo: pathlib.Path) -> tuple[pd.DataFrame, str]:
+    """Every stored curve of the demo trials as one tidy frame, and the commit read."""
+    git = _git_dir(repo)
+    files = set(_list(git))
+    commit = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True)
+    frames = []
+    for folder, (suite, _) in DOMAINS.items():
+        paths = {m: f"output/{folder}/{f}.npy" for f, m in METHODS.items()}
+        paths[PRETRAIN] = f"saves/{folder}/rewards_pretrained.npy"
+        for method, path in paths.items():
+            if path not in files:
+                continue
+            ret = _load(git, path)
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "domain": folder,
+                        "suite": suite,
+                        "method": method,
+                        "iteration": np.arange(len(ret)),
+                        "return": ret,
+                    }
+                )
+            )
+    if not frames:
+        raise RepoError(f"no output/<domain>/*.npy curves in {repo}")
+    return pd.concat(frames, ignore_index=True), commit.stdout.strip()
+
+
+def summarise(curves: pd.DataFrame) -> pd.DataFrame:
+    """One row per curve: first, mean over all iterations (the tables' score), the mean of
+    the last 10 iterations, and the paper's printed mean +- s.e. where it prints one."""
+    rows = []
+    for (domain, suite, method), g in curves.groupby(["domain", "suite", "method"], sort=False):
+        r = g.sort_values("iteration")["return"].to_numpy()
+        paper_suite = "hopper" if suite == "hopper-released" else suite
+        p = PAPER["score"].get(paper_suite, {}).get(method)
+        rows.append(
+            {
+                "domain": domain,
+                "suite": suite,
+                "method": method,
+                "iterations": len(r),
+                "first": r[0],
+                "mean": r.mean(),
+                "last10": r[-10:].mean(),
+                "paper_mean": p[0] if p else np.nan,
+                "paper_se": p[1] if p else np.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _md(summary: pd.DataFrame, commit: str) -> str:
+    order = ["random", "pretrained", "prpg", "pr", "iw", "proposed", PRETRAIN]
+    lines = [
+        "# The authors' stored demo curves beside the paper's tables",
+        "",
+        f"Read from HeyuanMingong/irl_cs at commit `{commit}` by "
+        "`benchmarks/authors_curves.py`. One demo trial per domain (one change, one seed); "
+        "the paper's numbers are means +- s.e. over 20 changes x 5 seeds. Score: the mean "
+        "return over all iterations (Tables I-V); 'last 10': the mean of the last 10.",
+        "",
+    ]
+    for domain, g in summary.groupby("domain", sort=False):
+        suite = g["suite"].iloc[0]
+        lines += [
+            f"## {domain} (ours: `{suite}`; change: {DOMAINS[domain][1]})",
+            "",
+            "| curve | iterations | first | score (mean) | last 10 | paper (Table I-V) |",
+            "|---|---|---|---|---|---|",
+        ]
+        g = g.set_index("method")
+        for m in [m for m in order if m in g.index]:
+            r = g.loc[m]
+            paper = "-" if np.isnan(r.paper_mean) else f"{r.paper_mean:.2f} +- {r.paper_se:.2f}"
+            label = METHOD_LABELS.get(m, m)
+            lines.append(
+                f"| {label} | {r.iterations} | {r['first']:.2f} | {r['mean']:.2f} | "
+                f"{r.last10:.2f} | {paper} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot(curves: pd.DataFrame, path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    domains = list(dict.fromkeys(curves["domain"]))
+    cols = 3
+    rows = -(-len(domains) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, domain in zip(axes.ravel(), domains, strict=False):
+        g = curves[curves["domain"] == domain]
+        for method, c in g.groupby("method", sort=False):
+            style = ":" if method == PRETRAIN else "-"
+            label = METHOD_LABELS.get(method, method)
+            ax.plot(c["iteration"], c["return"], style, c=COLOURS[method], lw=1, label=label)
+        ax.set_title(f"{domain} (ours: {g['suite'].iloc[0]})", fontsize=9)
+        ax.set_xlabel("iteration", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(domains) :]:
+        ax.axis("off")
+    axes[0, 0].legend(fontsize=6)
+    fig.suptitle("HeyuanMingong/irl_cs: stored demo curves (one trial per domain)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repo", required=True, type=pathlib.Path, help="clone or git dir of irl_cs")
+    ap.add_argument("--out", required=True, type=pathlib.Path)
+    ap.add_argument("--no-plot", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        curves, commit = read_curves(a.repo)
+    except RepoError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    a.out.mkdir(parents=True, exist_ok=True)
+    curves.to_csv(a.out / "curves.csv.gz", index=False, float_format="%.7g")
+    summary = summarise(curves)
+    summary.to_csv(a.out / "summary.csv", index=False, float_format="%.4f")
+    (a.out / "summary.md").write_text(_md(summary, commit))
+    if not a.no_plot:
+        plot(curves, a.out / "curves.png")
+    print((a.out / "summary.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

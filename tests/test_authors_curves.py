@@ -1,0 +1,98 @@
+"""benchmarks/authors_curves.py: reading the authors' stored demo curves out of a git
+repository (a work tree or a bare git directory), the tables' score, and clear errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import pathlib
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location(
+    "authors_curves", ROOT / "benchmarks/authors_curves.py"
+)
+ac = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ac)
+
+
+def _git(repo, *args):
+    subprocess.run(
+        ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t", *args],
+        check=True,
+        capture_output=True,
+    )
+
+
+@pytest.fixture
+def repo(tmp_path):
+    """A tiny stand-in for irl_cs: reacher_v1 with three curves and a pretraining curve,
+    swimmer with one; a file outside the layout that must be ignored."""
+    r = tmp_path / "irl_cs"
+    (r / "output/reacher_v1").mkdir(parents=True)
+    (r / "output/swimmer").mkdir(parents=True)
+    (r / "saves/reacher_v1").mkdir(parents=True)
+    np.save(r / "output/reacher_v1/random.npy", np.linspace(-17, -15, 20))
+    np.save(r / "output/reacher_v1/pretrained.npy", np.full(20, -12.0))
+    np.save(r / "output/reacher_v1/priw.npy", np.arange(20.0) - 30)
+    np.save(r / "saves/reacher_v1/rewards_pretrained.npy", np.full(20, -15.5))
+    np.save(r / "output/swimmer/priw.npy", np.array([[-60.0], [-50.0]]))  # 2-d: raveled
+    np.save(r / "output/swimmer/other.npy", np.zeros(3))
+    _git(r.parent, "init", "-q", str(r))
+    _git(r, "add", ".")
+    _git(r, "commit", "-qm", "x")
+    return r
+
+
+def test_reads_every_stored_curve_with_our_names(repo):
+    curves, commit = ac.read_curves(repo)
+    assert len(commit) == 40
+    got = set(map(tuple, curves[["domain", "suite", "method"]].drop_duplicates().to_numpy()))
+    assert got == {
+        ("reacher_v1", "reacher-I", "random"),
+        ("reacher_v1", "reacher-I", "pretrained"),
+        ("reacher_v1", "reacher-I", "proposed"),  # their priw
+        ("reacher_v1", "reacher-I", ac.PRETRAIN),
+        ("swimmer", "swimmer", "proposed"),
+    }
+    prop = curves[(curves.domain == "reacher_v1") & (curves.method == "proposed")]
+    np.testing.assert_array_equal(prop["iteration"], np.arange(20))
+    np.testing.assert_array_equal(prop["return"], np.arange(20.0) - 30)
+
+
+def test_bare_git_directory_reads_the_same(repo, tmp_path):
+    bare = tmp_path / "bare.git"
+    subprocess.run(["git", "clone", "-q", "--bare", str(repo), str(bare)], check=True)
+    a, ca = ac.read_curves(repo)
+    b, cb = ac.read_curves(bare)
+    assert ca == cb
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_summary_scores_the_mean_over_iterations_beside_the_paper(repo):
+    curves, _ = ac.read_curves(repo)
+    s = ac.summarise(curves).set_index(["domain", "method"])
+    prop = s.loc[("reacher_v1", "proposed")]
+    assert prop["mean"] == pytest.approx(np.mean(np.arange(20.0) - 30))
+    assert prop["first"] == -30 and prop["last10"] == pytest.approx(np.mean(np.arange(10, 20) - 30))
+    assert prop["paper_mean"] == -6.14 and prop["paper_se"] == 0.44  # Table IV, Type I
+    assert np.isnan(s.loc[("reacher_v1", ac.PRETRAIN), "paper_mean"])
+    assert s.loc[("swimmer", "proposed"), "mean"] == -55.0
+
+
+def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot"]) == 0
+    assert set(p.name for p in out.iterdir()) == {"curves.csv.gz", "summary.csv", "summary.md"}
+    assert len(pd.read_csv(out / "curves.csv.gz")) == 20 * 4 + 2
+    assert (
+        "| Proposed | 20 | -30.00 | -20.50 | -15.50 | -6.14 +- 0.44 |"
+        in (out / "summary.md").read_text()
+    )
+    capsys.readouterr()
+    assert ac.main(["--repo", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
+    assert "neither a clone nor a git directory" in capsys.readouterr().err
+    assert not (tmp_path / "o2").exists()  # nothing written on bad input
