@@ -96,3 +96,18 @@ def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
     assert ac.main(["--repo", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
     assert "neither a clone nor a git directory" in capsys.readouterr().err
     assert not (tmp_path / "o2").exists()  # nothing written on bad input
+
+
+def test_report_demo_numbers_are_the_committed_summary():
+    """irljax.report.paper.AUTHORS_DEMO is what authors_curves.py read off their files
+    (benchmarks/results/authors-demo-curves/summary.csv), every curve but pretraining."""
+    from irljax.report.paper import AUTHORS_DEMO
+
+    s = pd.read_csv(ROOT / "benchmarks/results/authors-demo-curves/summary.csv")
+    s = s[s["method"] != ac.PRETRAIN]
+    got = {(r.suite, r.method): r["mean"] for _, r in s.iterrows()}
+    want = {(su, m): v for su, d in AUTHORS_DEMO["score"].items() for m, v in d.items()}
+    assert got.keys() == want.keys()
+    for k, v in want.items():
+        assert abs(got[k] - v) <= 0.005, k
+    assert "hopper" not in AUTHORS_DEMO["score"]  # released reward: hopper-released only

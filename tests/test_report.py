@@ -143,6 +143,14 @@ def test_bold_marks_the_highest():
     # the paper's number sits beside ours; absent suites are "-"
     assert "-14.32 +- 0.43" in lines["Proposed"]
     assert lines["Random"].count("| - |") == 2
+    # the authors' stored demo trial (one change) sits after the paper's, per suite
+    header = table.splitlines()[0]
+    assert "| Type I (paper) | Type I (authors' demo) | Type II (ours) |" in header
+    assert "| -14.32 +- 0.43 | -29.43 |" in lines["Proposed"]
+    assert "| -27.70 |" in lines["Proposed"] and "| -41.20 |" in lines["Proposed"]
+    # RWR: their repository stores no RWR curve, so no demo column
+    rwr = report.tables.score_table(cells, report.GROUPS["navigation"], ("rwr1", "rwr2"))
+    assert "authors' demo" not in rwr
 
 
 def test_load_results_errors(tmp_path):

@@ -96,6 +96,37 @@ PAPER: dict = {
     },
 }
 
+# What the authors' code does: the one demo trial per domain stored in their repository
+# (HeyuanMingong/irl_cs, commit 21d5b67, output/<domain>/<method>.npy; "priw" is
+# Proposed), scored as the tables score a run (the mean return over all iterations). One
+# change and one seed each (the change their <domain>.sh script makes), so there is no
+# s.e. and the number is not a mean over changes. Their Hopper demo uses the released
+# reward (positive returns): it sits under ``hopper-released``, not Table V's ``hopper``.
+# Read off their files by benchmarks/authors_curves.py (its summary.csv, in
+# benchmarks/results/authors-demo-curves/, is checked against these in the tests).
+AUTHORS_DEMO: dict = {
+    "source": "the authors' code (HeyuanMingong/irl_cs @ 21d5b67): its stored demo trial, "
+    "one change x one seed, mean over all iterations",
+    "score": {
+        "nav-I": {"random": -58.15, "pretrained": -37.27, "prpg": -60.67, "pr": -37.55,
+                  "iw": -29.57, "proposed": -29.43},
+        "nav-II": {"random": -60.43, "pretrained": -39.09, "prpg": -60.93, "pr": -35.49,
+                   "iw": -29.76, "proposed": -27.70},
+        "nav-III": {"random": -77.87, "pretrained": -61.57, "prpg": -72.14, "pr": -61.53,
+                    "iw": -46.44, "proposed": -41.20},
+        "reacher-I": {"random": -16.37, "pretrained": -15.98, "prpg": -16.44, "proposed": -15.54},
+        "reacher-II": {"random": -133.40, "pretrained": -14.41, "prpg": -63.19,
+                       "proposed": -8.84},
+        "reacher-III": {"random": -73.08, "pretrained": -25.34, "prpg": -59.89,
+                        "proposed": -13.32},
+        "swimmer": {"random": -59.70, "pretrained": -56.84, "prpg": -59.31, "proposed": -53.03},
+        "hopper-released": {"random": 120.25, "pretrained": 142.48, "prpg": 130.87,
+                            "proposed": 154.89},
+        "halfcheetah": {"random": -58.53, "pretrained": -41.31, "prpg": -59.50,
+                        "proposed": -35.52},
+    },
+}  # fmt: skip
+
 GROUPS: dict[str, dict[str, str]] = {
     "navigation": {"nav-I": "Type I", "nav-II": "Type II", "nav-III": "Type III"},
     "reacher": {
@@ -200,3 +231,9 @@ def label(method: str, labels: dict[str, str] | None = None) -> str:
 def paper_score(suite: str, method: str) -> tuple[float, float] | None:
     """(mean, s.e.) the paper prints for ``method`` on ``suite``; None when it prints none."""
     return PAPER["score"].get(suite, {}).get(method)
+
+
+def authors_demo_score(suite: str, method: str) -> float | None:
+    """The authors' stored demo trial's score for ``method`` on ``suite`` (one change, one
+    seed; :data:`AUTHORS_DEMO`); None where their repository stores none."""
+    return AUTHORS_DEMO["score"].get(suite, {}).get(method)

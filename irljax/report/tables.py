@@ -19,6 +19,7 @@ from irljax.report import stats
 from irljax.report.paper import (
     ABLATION_LABELS,
     ABLATION_METHODS,
+    AUTHORS_DEMO,
     GROUPS,
     LR_TAG,
     MAIN_METHODS,
@@ -29,6 +30,7 @@ from irljax.report.paper import (
     PROFILES,
     RWR_METHODS,
     VARIANT_METHODS,
+    authors_demo_score,
     label,
     paper_score,
 )
@@ -94,6 +96,11 @@ def paper_cell(suite: str, method: str) -> str:
     return "-" if v is None else f"{v[0]:.2f} {PM} {v[1]:.2f}"
 
 
+def demo_cell(suite: str, method: str) -> str:
+    v = authors_demo_score(suite, method)
+    return "-" if v is None else f"{v:.2f}"
+
+
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -130,10 +137,12 @@ def score_table(
     methods: Sequence[str],
     labels: dict[str, str] | None = None,
 ) -> str:
-    """Markdown: one row per method; per suite an "ours" and a "paper" column, and a
-    "behaviour batch" column beside ours where some method's behaviour batch return
-    differs from its target policy's (relaxed or reused iterations). ``cells``: one
-    profile's cell_stats, indexed (suite, method). Bold: our highest mean per column."""
+    """Markdown: one row per method; per suite an "ours" and a "paper" column, an
+    "authors' demo" column where the authors' repository stores a demo curve of one of
+    the methods (paper.AUTHORS_DEMO), and a "behaviour batch" column beside ours where
+    some method's behaviour batch return differs from its target policy's (relaxed or
+    reused iterations). ``cells``: one profile's cell_stats, indexed (suite, method).
+    Bold: our highest mean per column."""
 
     def get(suite, method):
         return cells.loc[(suite, method)] if (suite, method) in cells.index else None
@@ -142,11 +151,13 @@ def score_table(
         s: any(get(s, m) is not None and bool(get(s, m)["behaviour_differs"]) for m in methods)
         for s in suites
     }
+    demo = {s: any(authors_demo_score(s, m) is not None for m in methods) for s in suites}
     header = ["Method"]
     for s, col in suites.items():
         header += [f"{col} (ours)"]
         header += [f"{col} behaviour batch"] if behaviour[s] else []
         header += [f"{col} (paper)"]
+        header += [f"{col} (authors' demo)"] if demo[s] else []
     best = {s: best_keys({m: get(s, m)["mean"] for m in methods if get(s, m) is not None})
             for s in suites}  # fmt: skip
     rows = []
@@ -164,6 +175,8 @@ def score_table(
                         format_cell(c["b_mean"], c["b_se"]) if c["behaviour_differs"] else "="
                     )
             row.append(paper_cell(s, m))
+            if demo[s]:
+                row.append(demo_cell(s, m))
         rows.append(row)
     return markdown_table(header, rows)
 
@@ -174,7 +187,8 @@ def score_note(extra: str = "") -> str:
         f"{PM} standard error over changes; diverged runs are left out and counted. "
         '"behaviour batch": the same statistic of the batch actually sampled ("=" where it '
         "equals the target's). Bold: our best (highest) in each column. "
-        f"Paper: {PAPER['source']}."
+        f"Paper: {PAPER['source']}. Authors' demo: {AUTHORS_DEMO['source']} (not a "
+        "mean over changes; benchmarks/results/authors-demo-curves/)."
     )
     return text + (" " + extra if extra else "")
 
