@@ -129,9 +129,10 @@ def read_curves(repo: pathlib.Path) -> tuple[pd.DataFrame, str]:
     return pd.concat(frames, ignore_index=True), commit.stdout.strip()
 
 
-def summarise(curves: pd.DataFrame) -> pd.DataFrame:
+def summarise(curves: pd.DataFrame, first: int = 100) -> pd.DataFrame:
     """One row per curve: first, mean over all iterations (the tables' score), the mean of
-    the last 10 iterations, and the paper's printed mean +- s.e. where it prints one."""
+    the first ``first`` iterations (to compare with a run of that many), the mean of the
+    last 10 iterations, and the paper's printed mean +- s.e. where it prints one."""
     rows = []
     for (domain, suite, method), g in curves.groupby(["domain", "suite", "method"], sort=False):
         r = g.sort_values("iteration")["return"].to_numpy()
@@ -145,6 +146,7 @@ def summarise(curves: pd.DataFrame) -> pd.DataFrame:
                 "iterations": len(r),
                 "first": r[0],
                 "mean": r.mean(),
+                f"mean_first{first}": r[:first].mean(),
                 "last10": r[-10:].mean(),
                 "paper_mean": p[0] if p else np.nan,
                 "paper_se": p[1] if p else np.nan,
@@ -153,7 +155,7 @@ def summarise(curves: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _md(summary: pd.DataFrame, commit: str) -> str:
+def _md(summary: pd.DataFrame, commit: str, first: int = 100) -> str:
     order = ["random", "pretrained", "prpg", "pr", "iw", "proposed", PRETRAIN]
     lines = [
         "# The authors' stored demo curves beside the paper's tables",
@@ -161,7 +163,9 @@ def _md(summary: pd.DataFrame, commit: str) -> str:
         f"Read from HeyuanMingong/irl_cs at commit `{commit}` by "
         "`benchmarks/authors_curves.py`. One demo trial per domain (one change, one seed); "
         "the paper's numbers are means +- s.e. over 20 changes x 5 seeds. Score: the mean "
-        "return over all iterations (Tables I-V); 'last 10': the mean of the last 10.",
+        f"return over all iterations (Tables I-V); 'first {first}': the mean of the first "
+        f"{first} (a run of {first} iterations scores that); 'last 10': the mean of the "
+        "last 10.",
         "",
     ]
     for domain, g in summary.groupby("domain", sort=False):
@@ -169,8 +173,9 @@ def _md(summary: pd.DataFrame, commit: str) -> str:
         lines += [
             f"## {domain} (ours: `{suite}`; change: {DOMAINS[domain][1]})",
             "",
-            "| curve | iterations | first | score (mean) | last 10 | paper (Table I-V) |",
-            "|---|---|---|---|---|---|",
+            f"| curve | iterations | first | score (mean) | first {first} | last 10 | "
+            "paper (Table I-V) |",
+            "|---|---|---|---|---|---|---|",
         ]
         g = g.set_index("method")
         for m in [m for m in order if m in g.index]:
@@ -179,7 +184,7 @@ def _md(summary: pd.DataFrame, commit: str) -> str:
             label = METHOD_LABELS.get(m, m)
             lines.append(
                 f"| {label} | {r.iterations} | {r['first']:.2f} | {r['mean']:.2f} | "
-                f"{r.last10:.2f} | {paper} |"
+                f"{r[f'mean_first{first}']:.2f} | {r.last10:.2f} | {paper} |"
             )
         lines.append("")
     return "\n".join(lines)
@@ -217,18 +222,22 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repo", required=True, type=pathlib.Path, help="clone or git dir of irl_cs")
     ap.add_argument("--out", required=True, type=pathlib.Path)
+    ap.add_argument("--first", type=int, default=100, help="also score the first N iterations")
     ap.add_argument("--no-plot", action="store_true")
     a = ap.parse_args(argv)
+    if a.first < 1:
+        ap.error("--first must be at least 1")
     try:
         curves, commit = read_curves(a.repo)
     except RepoError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     a.out.mkdir(parents=True, exist_ok=True)
-    curves.to_csv(a.out / "curves.csv.gz", index=False, float_format="%.7g")
-    summary = summarise(curves)
+    gz = {"method": "gzip", "mtime": 0}  # the same bytes on every run
+    curves.to_csv(a.out / "curves.csv.gz", index=False, float_format="%.7g", compression=gz)
+    summary = summarise(curves, a.first)
     summary.to_csv(a.out / "summary.csv", index=False, float_format="%.4f")
-    (a.out / "summary.md").write_text(_md(summary, commit))
+    (a.out / "summary.md").write_text(_md(summary, commit, a.first))
     if not a.no_plot:
         plot(curves, a.out / "curves.png")
     print((a.out / "summary.md").read_text())

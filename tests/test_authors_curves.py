@@ -78,6 +78,9 @@ def test_summary_scores_the_mean_over_iterations_beside_the_paper(repo):
     prop = s.loc[("reacher_v1", "proposed")]
     assert prop["mean"] == pytest.approx(np.mean(np.arange(20.0) - 30))
     assert prop["first"] == -30 and prop["last10"] == pytest.approx(np.mean(np.arange(10, 20) - 30))
+    assert prop["mean_first100"] == prop["mean"]  # a 20-iteration curve: all of it
+    four = ac.summarise(curves, first=4).set_index(["domain", "method"])
+    assert four.loc[("reacher_v1", "proposed"), "mean_first4"] == pytest.approx(-28.5)
     assert prop["paper_mean"] == -6.14 and prop["paper_se"] == 0.44  # Table IV, Type I
     assert np.isnan(s.loc[("reacher_v1", ac.PRETRAIN), "paper_mean"])
     assert s.loc[("swimmer", "proposed"), "mean"] == -55.0
@@ -88,10 +91,11 @@ def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
     assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot"]) == 0
     assert set(p.name for p in out.iterdir()) == {"curves.csv.gz", "summary.csv", "summary.md"}
     assert len(pd.read_csv(out / "curves.csv.gz")) == 20 * 4 + 2
-    assert (
-        "| Proposed | 20 | -30.00 | -20.50 | -15.50 | -6.14 +- 0.44 |"
-        in (out / "summary.md").read_text()
-    )
+    md = (out / "summary.md").read_text()
+    assert "| Proposed | 20 | -30.00 | -20.50 | -20.50 | -15.50 | -6.14 +- 0.44 |" in md
+    assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot", "--first", "5"]) == 0
+    md = (out / "summary.md").read_text()
+    assert "| Proposed | 20 | -30.00 | -20.50 | -28.00 | -15.50 | -6.14 +- 0.44 |" in md
     capsys.readouterr()
     assert ac.main(["--repo", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
     assert "neither a clone nor a git directory" in capsys.readouterr().err
