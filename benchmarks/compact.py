@@ -3,14 +3,18 @@ hundreds of MB): per-run scores, seed-mean curves and relaxation diagnostics.
 
     python benchmarks/compact.py results/navigation benchmarks/results/navigation
 
-Writes, per suite folder found under ROOT, into OUT/<suite>/:
+Reads every sub-folder of ROOT that holds a run table (runs.parquet, runs.csv, the gzipped
+runs.csv.gz that benchmarks/gpu_mujoco.sh packs, or per-change parts) and writes, per
+suite folder, into OUT/<suite>/:
   scores.csv.gz   one row per run: profile, method, change, seed, score (mean target
                   return over all iterations, the tables' metric), final10, behaviour_score
                   (mean return of the sampled batches), diverged_run
   curves.csv.gz   the seed-mean target return per (profile, method, change, iteration)
 and OUT/relaxation_diagnostics.csv: in the iterations where a method sampled from
 another policy (relaxed, reused), the mean gradient norm and importance-ratio effective
-sample size, beside Pretrained's (on-policy) in the same iterations.
+sample size, beside Pretrained's (on-policy) in the same iterations. Rows of suites that
+an existing OUT/relaxation_diagnostics.csv holds and ROOT does not are kept, so one suite
+can be compacted beside others already there.
 """
 
 from __future__ import annotations
@@ -20,10 +24,15 @@ import sys
 
 import pandas as pd
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from irljax.report.load import normalise, read_table, run_files  # noqa: E402
+
 
 def load(folder: pathlib.Path) -> pd.DataFrame:
-    pq = folder / "runs.parquet"
-    return pd.read_parquet(pq) if pq.exists() else pd.read_csv(folder / "runs.csv")
+    """The suite folder's run table (its per-change parts concatenated)."""
+    return normalise(pd.concat([read_table(p) for p in run_files(folder)], ignore_index=True))
 
 
 def compact_suite(df: pd.DataFrame, out: pathlib.Path) -> pd.DataFrame:
@@ -72,15 +81,25 @@ def main(argv=None) -> int:
         print(__doc__, file=sys.stderr)
         return 2
     root, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
+    if not root.is_dir():
+        print(f"error: {root} is not a folder of suite folders", file=sys.stderr)
+        return 2
+    folders = sorted(p for p in root.iterdir() if p.is_dir() and run_files(p))
+    if not folders:
+        print(f"error: no <suite>/runs.csv (.gz, .parquet) under {root}", file=sys.stderr)
+        return 2
     diags = []
-    for folder in sorted(p.parent for p in root.glob("*/runs.csv")):
+    for folder in folders:
         df = load(folder)
         diags.append(compact_suite(df, out / folder.name))
         print(f"{folder.name}: {len(df)} rows compacted", flush=True)
-    if diags:
-        pd.concat(diags).to_csv(
-            out / "relaxation_diagnostics.csv", index=False, float_format="%.4g"
-        )
+    path = out / "relaxation_diagnostics.csv"
+    done = set(pd.concat(diags)["suite"]) if any(len(d) for d in diags) else set()
+    done |= {f.name for f in folders}
+    if path.exists():
+        old = pd.read_csv(path)
+        diags.insert(0, old[~old["suite"].isin(done)])
+    pd.concat(diags, ignore_index=True).to_csv(path, index=False, float_format="%.4g")
     return 0
 
 
