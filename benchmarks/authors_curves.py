@@ -35,7 +35,7 @@ import pandas as pd
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from irljax.report.paper import METHOD_LABELS, PAPER  # noqa: E402
+from irljax.report.paper import AUTHORS_METHOD_FILES, METHOD_LABELS, PAPER  # noqa: E402
 
 # their folder -> (our suite, the change their script makes)
 DOMAINS = {
@@ -50,14 +50,7 @@ DOMAINS = {
     "cheetah": ("halfcheetah", "v_goal 1.0 -> 0.4"),
 }
 # their file name -> our method name
-METHODS = {
-    "random": "random",
-    "pretrained": "pretrained",
-    "prpg": "prpg",
-    "pr": "pr",
-    "iw": "iw",
-    "priw": "proposed",
-}
+METHODS = {theirs: ours for ours, theirs in AUTHORS_METHOD_FILES.items()}
 PRETRAIN = "pretraining (old env)"
 COLOURS = {
     "random": "tab:blue",

@@ -27,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from irljax import methods as M  # noqa: E402
 from irljax import profiles as P  # noqa: E402
+from irljax.report.paper import AUTHORS_METHOD_FILES  # noqa: E402
 from irljax.sweep import env_with_overrides  # noqa: E402
 from irljax.train import TrainConfig, init_policy_shapes, make_adapt, make_env  # noqa: E402
 
@@ -51,14 +52,7 @@ DEMOS = {
     ),
 }
 # our method name -> the authors' output file
-METHODS = {
-    "random": "random",
-    "pretrained": "pretrained",
-    "prpg": "prpg",
-    "pr": "pr",
-    "iw": "iw",
-    "proposed": "priw",
-}
+METHODS = AUTHORS_METHOD_FILES
 
 
 def demo_params(t: str):

@@ -104,6 +104,16 @@ PAPER: dict = {
 # reward (positive returns): it sits under ``hopper-released``, not Table V's ``hopper``.
 # Read off their files by benchmarks/authors_curves.py (its summary.csv, in
 # benchmarks/results/authors-demo-curves/, is checked against these in the tests).
+# our method name -> the file name the authors' code writes its curve to
+# (output/<domain>/<file>.npy; "priw" is their PR+IW, our Proposed)
+AUTHORS_METHOD_FILES = {
+    "random": "random",
+    "pretrained": "pretrained",
+    "prpg": "prpg",
+    "pr": "pr",
+    "iw": "iw",
+    "proposed": "priw",
+}
 AUTHORS_DEMO: dict = {
     "source": "the authors' code (HeyuanMingong/irl_cs @ 21d5b67): its stored demo trial, "
     "one change x one seed, mean over all iterations",
