@@ -27,7 +27,7 @@ import pandas as pd
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from irljax.report.load import normalise, read_table, run_files  # noqa: E402
+from irljax.report.load import normalise, read_table, results_dirs, run_files  # noqa: E402
 
 
 def load(folder: pathlib.Path) -> pd.DataFrame:
@@ -84,18 +84,17 @@ def main(argv=None) -> int:
     if not root.is_dir():
         print(f"error: {root} is not a folder of suite folders", file=sys.stderr)
         return 2
-    folders = sorted(p for p in root.iterdir() if p.is_dir() and run_files(p))
+    folders = [d for d in results_dirs(root) if d != root]
     if not folders:
         print(f"error: no <suite>/runs.csv (.gz, .parquet) under {root}", file=sys.stderr)
         return 2
-    diags = []
+    diags, done = [], set()
     for folder in folders:
         df = load(folder)
         diags.append(compact_suite(df, out / folder.name))
+        done |= set(df["suite"])
         print(f"{folder.name}: {len(df)} rows compacted", flush=True)
     path = out / "relaxation_diagnostics.csv"
-    done = set(pd.concat(diags)["suite"]) if any(len(d) for d in diags) else set()
-    done |= {f.name for f in folders}
     if path.exists():
         old = pd.read_csv(path)
         diags.insert(0, old[~old["suite"].isin(done)])

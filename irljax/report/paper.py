@@ -96,14 +96,6 @@ PAPER: dict = {
     },
 }
 
-# What the authors' code does: the one demo trial per domain stored in their repository
-# (HeyuanMingong/irl_cs, commit 21d5b67, output/<domain>/<method>.npy; "priw" is
-# Proposed), scored as the tables score a run (the mean return over all iterations). One
-# change and one seed each (the change their <domain>.sh script makes), so there is no
-# s.e. and the number is not a mean over changes. Their Hopper demo uses the released
-# reward (positive returns): it sits under ``hopper-released``, not Table V's ``hopper``.
-# Read off their files by benchmarks/authors_curves.py (its summary.csv, in
-# benchmarks/results/authors-demo-curves/, is checked against these in the tests).
 # our method name -> the file name the authors' code writes its curve to
 # (output/<domain>/<file>.npy; "priw" is their PR+IW, our Proposed)
 AUTHORS_METHOD_FILES = {
@@ -114,6 +106,15 @@ AUTHORS_METHOD_FILES = {
     "iw": "iw",
     "proposed": "priw",
 }
+
+# What the authors' code does: the one demo trial per domain stored in their repository
+# (HeyuanMingong/irl_cs, commit 21d5b67, output/<domain>/<method>.npy; "priw" is
+# Proposed), scored as the tables score a run (the mean return over all iterations). One
+# change and one seed each (the change their <domain>.sh script makes), so there is no
+# s.e. and the number is not a mean over changes. Their Hopper demo uses the released
+# reward (positive returns): it sits under ``hopper-released``, not Table V's ``hopper``.
+# Read off their files by benchmarks/authors_curves.py (its summary.csv, in
+# benchmarks/results/authors-demo-curves/, is checked against these in the tests).
 AUTHORS_DEMO: dict = {
     "source": "the authors' code (HeyuanMingong/irl_cs @ 21d5b67): its stored demo trial, "
     "one change x one seed, mean over all iterations",
