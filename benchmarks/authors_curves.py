@@ -46,7 +46,11 @@ DOMAINS = {
     "reacher_v2": ("reacher-II", "asset reacher_0 -> reacher_2 (--task 0 -> 2)"),
     "reacher_v3": ("reacher-III", "target (0.1, 0.1), asset 0 -> target (0.14, 0), asset 5"),
     "swimmer": ("swimmer", "v_goal 1.0 -> 0.7"),
-    "hopper": ("hopper-released", "v_goal 1.0 -> 1.6 (the released reward, positive)"),
+    "hopper": (
+        "hopper-released",
+        "v_goal 1.0 -> 1.6; the released reward, positive: Table V prints the negative form, "
+        "so no paper column",
+    ),
     "cheetah": ("halfcheetah", "v_goal 1.0 -> 0.4"),
 }
 # their file name -> our method name
@@ -129,8 +133,10 @@ def summarise(curves: pd.DataFrame, first: int = 100) -> pd.DataFrame:
     rows = []
     for (domain, suite, method), g in curves.groupby(["domain", "suite", "method"], sort=False):
         r = g.sort_values("iteration")["return"].to_numpy()
-        paper_suite = "hopper" if suite == "hopper-released" else suite
-        p = PAPER["score"].get(paper_suite, {}).get(method)
+        # the paper prints no number for the released (positive) Hopper reward: Table V's
+        # Hopper is the negative form (`hopper`), so that demo gets no paper column, as in
+        # the report, where it sits under `hopper-released` only
+        p = PAPER["score"].get(suite, {}).get(method)
         rows.append(
             {
                 "domain": domain,

@@ -30,10 +30,11 @@ def _git(repo, *args):
 @pytest.fixture
 def repo(tmp_path):
     """A tiny stand-in for irl_cs: reacher_v1 with three curves and a pretraining curve,
-    swimmer with one; a file outside the layout that must be ignored."""
+    swimmer and hopper with one each; a file outside the layout that must be ignored."""
     r = tmp_path / "irl_cs"
     (r / "output/reacher_v1").mkdir(parents=True)
     (r / "output/swimmer").mkdir(parents=True)
+    (r / "output/hopper").mkdir(parents=True)
     (r / "saves/reacher_v1").mkdir(parents=True)
     np.save(r / "output/reacher_v1/random.npy", np.linspace(-17, -15, 20))
     np.save(r / "output/reacher_v1/pretrained.npy", np.full(20, -12.0))
@@ -41,6 +42,7 @@ def repo(tmp_path):
     np.save(r / "saves/reacher_v1/rewards_pretrained.npy", np.full(20, -15.5))
     np.save(r / "output/swimmer/priw.npy", np.array([[-60.0], [-50.0]]))  # 2-d: raveled
     np.save(r / "output/swimmer/other.npy", np.zeros(3))
+    np.save(r / "output/hopper/priw.npy", np.full(4, 150.0))  # the released reward
     _git(r.parent, "init", "-q", str(r))
     _git(r, "add", ".")
     _git(r, "commit", "-qm", "x")
@@ -57,6 +59,7 @@ def test_reads_every_stored_curve_with_our_names(repo):
         ("reacher_v1", "reacher-I", "proposed"),  # their priw
         ("reacher_v1", "reacher-I", ac.PRETRAIN),
         ("swimmer", "swimmer", "proposed"),
+        ("hopper", "hopper-released", "proposed"),
     }
     prop = curves[(curves.domain == "reacher_v1") & (curves.method == "proposed")]
     np.testing.assert_array_equal(prop["iteration"], np.arange(20))
@@ -84,13 +87,17 @@ def test_summary_scores_the_mean_over_iterations_beside_the_paper(repo):
     assert prop["paper_mean"] == -6.14 and prop["paper_se"] == 0.44  # Table IV, Type I
     assert np.isnan(s.loc[("reacher_v1", ac.PRETRAIN), "paper_mean"])
     assert s.loc[("swimmer", "proposed"), "mean"] == -55.0
+    # their Hopper demo uses the released (positive) reward; Table V's Hopper is another
+    # reward, so no paper number sits beside it (the report keeps it under hopper-released)
+    hop = s.loc[("hopper", "proposed")]
+    assert hop["mean"] == 150.0 and np.isnan(hop["paper_mean"])
 
 
 def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
     out = tmp_path / "out"
     assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot"]) == 0
     assert set(p.name for p in out.iterdir()) == {"curves.csv.gz", "summary.csv", "summary.md"}
-    assert len(pd.read_csv(out / "curves.csv.gz")) == 20 * 4 + 2
+    assert len(pd.read_csv(out / "curves.csv.gz")) == 20 * 4 + 2 + 4
     md = (out / "summary.md").read_text()
     assert "| Proposed | 20 | -30.00 | -20.50 | -20.50 | -15.50 | -6.14 +- 0.44 |" in md
     assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot", "--first", "5"]) == 0
