@@ -602,6 +602,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
             if np.isfinite(last).any()
         },
         "target_eval_iterations": cfg.target_eval_iterations,
+        "pretrain_iterations": pretrain_lengths(plan.suite),
     }
     return add_session(
         summary, plan.out / f"summary{plan.tag}.json", wall, seconds, int(computed), pre_seconds

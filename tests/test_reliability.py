@@ -122,6 +122,10 @@ def test_change_subset_pretrains_only_that_change(tmp_path):
     assert np.isnan(pre["avg_return"][0]).all() and np.isfinite(pre["avg_return"][1]).all()
     summary = json.loads((out / "summary_changes_1.json").read_text())
     assert summary["pretrain_nonfinite_policies"] == 0
+    # the length it pretrained for, per profile (the report names a short one)
+    assert summary["pretrain_iterations"] == {
+        p: TINY["pretrain_iterations"] for p in TINY["profiles"]
+    }
     assert (out / "runs_changes_1.csv").exists()
 
 

@@ -254,3 +254,44 @@ def test_partial_change_files_are_loaded(tmp_path):
         )
     df = report.load_results(tmp_path)
     assert sorted(df["change"].unique()) == [0, 1] and len(df) == 6
+
+
+def test_pretraining_shorter_than_the_profile_is_named(tmp_path):
+    """A run that pretrained for fewer iterations than its profile states (session 13:
+    200 against the authors' 500 moves Reacher II's Pretrained by +34) is a reduced
+    configuration, read from summary.json or, for older folders, from manifest.json."""
+    scores = {
+        (m, c, 0): v for m, v in {"random": -130, "pretrained": -50}.items() for c in range(20)
+    }
+    root = tmp_path / "res"
+    for suite, n in (("reacher-II", 200), ("reacher-III", 500)):
+        d = root / suite
+        d.mkdir(parents=True)
+        df = make_runs(suite, scores, iterations=500).assign(profile="public-code")
+        df.to_csv(d / "runs.csv", index=False)
+        (d / "summary.json").write_text(json.dumps({"suite": suite}))  # an older summary
+        manifest = {
+            "suite": {
+                "name": suite,
+                "pretrain_iterations": n if suite == "reacher-II" else None,  # None: own
+                "profiles": ["public-code"],
+                "suite_kind": "mujoco-reacher",
+            }
+        }
+        (d / "manifest.json").write_text(json.dumps(manifest))
+    sm = report.load_summaries(root)
+    assert sm["reacher-II"]["pretrain_iterations"] == {"public-code": 200}
+    assert sm["reacher-III"]["pretrain_iterations"] == {"public-code": 500}
+    assert sm["reacher-II"]["pretrain_iterations_own"] == {"public-code": 500}
+    text = report.write_report(root, tmp_path / "out")["tables"].read_text()
+    table4 = text.split("## Table IV")[1].split("\n## ")[0]
+    assert "reacher-II pretrained 200 iterations (500 in `public-code`)" in table4
+    assert "reacher-III pretrained" not in table4  # its own length: not reduced by it
+    assert "| pretraining iterations |" in text and "| 200 |" in text
+    # a summary that records the length (new runs) wins over the manifest; at the
+    # profile's own length, 20 changes x 5 seeds would not be reduced by pretraining
+    new = {"suite": "reacher-II", "pretrain_iterations": {"public-code": 500}}
+    (root / "reacher-II/summary.json").write_text(json.dumps(new))
+    assert report.tables.short_pretraining(report.load_summaries(root)["reacher-II"]) == {}
+    assert report.tables.pretrain_text({"pretrain_iterations": {"a": 1, "b": 2}}) == "a 1, b 2"
+    assert report.tables.pretrain_text({}) == "-"

@@ -72,7 +72,7 @@ def build_tables(df, summaries: dict[str, dict] | None = None, curves=None) -> d
     df = stats.tidy(df)
     cells = stats.cell_stats(df)
     curves = stats.seed_mean_curves(df) if curves is None else curves
-    out = tables.score_sections(df, cells)
+    out = tables.score_sections(df, cells, summaries)
     t2 = tables.table2(df, summaries, curves) if "table1" in out else None
     if t2:
         out = {"table1": out.pop("table1"), "table2": t2, **out}

@@ -175,8 +175,44 @@ def load_summaries(root: str | os.PathLike) -> dict[str, dict]:
         except (json.JSONDecodeError, UnicodeDecodeError):
             continue
         if isinstance(s, dict):
+            used, own = _manifest_pretrain(d / "manifest.json")
+            if used and "pretrain_iterations" not in s:
+                s["pretrain_iterations"] = used
+            if own:
+                s["pretrain_iterations_own"] = own
             out[s.get("suite", d.name)] = s
     return out
+
+
+def _manifest_pretrain(path: pathlib.Path) -> tuple[dict[str, int], dict[str, int]]:
+    """From a sweep's ``manifest.json``: ({profile: pretraining iterations run}, {profile:
+    that profile's own length}); empty where the manifest is absent or unreadable (the
+    summaries written before they carried the length). ``pretrain_iterations: null``
+    there means each profile's own length."""
+    try:
+        suite = json.loads(path.read_text())["suite"]
+        profiles = [str(p) for p in suite.get("profiles") or []]
+        n = suite["pretrain_iterations"]
+        name, kind = str(suite.get("name", "")), str(suite.get("suite_kind", ""))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}, {}
+    own = {p: v for p in profiles if (v := own_pretrain(p, name, kind)) is not None}
+    if n is None:
+        return dict(own), own
+    if isinstance(n, int) and not isinstance(n, bool):
+        return {p: n for p in profiles}, own
+    return {}, own
+
+
+def own_pretrain(profile: str, suite: str, suite_kind: str) -> int | None:
+    """The profile's own pretraining length for ``suite`` (the authors' scripts' for
+    ``public-code`` and ``paper``; :mod:`irljax.profiles`); None where unknown."""
+    from irljax import profiles as P  # the report reads files; profiles pulls in jax
+
+    try:
+        return P.pretrain_iterations(P.get_profile(profile, suite_kind), suite)
+    except (ValueError, KeyError, TypeError):
+        return None
 
 
 def profile_lr(summaries: dict[str, dict], suite: str, profile: str) -> float | None:

@@ -238,15 +238,60 @@ def convergence_table(
     return markdown_table(header, rows)
 
 
-def reduced_note(config: dict[str, tuple[int, int, int]], suites: Sequence[str]) -> str:
+def pretrain_text(sm: dict) -> str:
+    """The pretraining length a summary records: "500", or per profile where they differ
+    ("public-code 500, paper 200"); "-" where it records none."""
+    n = sm.get("pretrain_iterations")
+    if isinstance(n, int) and not isinstance(n, bool):
+        return str(n)
+    if not isinstance(n, dict) or not n:
+        return "-"
+    if len(set(n.values())) == 1:
+        return str(next(iter(n.values())))
+    return ", ".join(f"{p} {v}" for p, v in n.items())
+
+
+def short_pretraining(sm: dict) -> dict[str, tuple[int, int]]:
+    """{profile: (pretraining iterations run, the profile's own length)} where the run
+    pretrained for fewer iterations than its profile states (the authors' scripts' for
+    ``public-code`` and ``paper``)."""
+    used, own = sm.get("pretrain_iterations"), sm.get("pretrain_iterations_own")
+    if not isinstance(used, dict) or not isinstance(own, dict):
+        return {}
+    return {p: (n, own[p]) for p, n in used.items() if p in own and n < own[p]}
+
+
+def _short_text(suite: str, short: dict[str, tuple[int, int]]) -> str:
+    if len(set(short.values())) == 1:
+        n, o = next(iter(short.values()))
+        who = ", ".join(f"`{p}`" for p in short)
+        return f"{suite} pretrained {n} iterations ({o} in {who})"
+    return f"{suite} pretrained " + ", ".join(
+        f"{n} iterations under `{p}` (its own: {o})" for p, (n, o) in short.items()
+    )
+
+
+def reduced_note(
+    config: dict[str, tuple[int, int, int]],
+    suites: Sequence[str],
+    summaries: dict[str, dict] | None = None,
+) -> str:
     """A note when the data are smaller than the paper's protocol (20 changes x 5 seeds,
-    and the paper's iteration counts where it states them); "" otherwise."""
+    the paper's iteration counts where it states them, and each profile's pretraining
+    length: a shorter pretraining moves Pretrained and Proposed, RESULTS 3); "" otherwise."""
+    summaries = summaries or {}
     present = [s for s in suites if s in config]
     reduced = []
+    short = {s: short_pretraining(summaries.get(s, {})) for s in present}
     for s in present:
         c, k, j = config[s]
         paper_j = PAPER["iterations"].get(s)
-        if c < PAPER["changes"] or k < PAPER["seeds"] or (paper_j is not None and j < paper_j):
+        if (
+            c < PAPER["changes"]
+            or k < PAPER["seeds"]
+            or (paper_j is not None and j < paper_j)
+            or short[s]
+        ):
             reduced.append(s)
     if not reduced:
         return ""
@@ -255,9 +300,11 @@ def reduced_note(config: dict[str, tuple[int, int, int]], suites: Sequence[str])
         for s in present
     )
     want = ", ".join(f"{s} {PAPER['iterations'][s]}" for s in present if s in PAPER["iterations"])
+    pre = "; ".join(_short_text(s, short[s]) for s in present if short[s])
     return (
-        f"> **Reduced configuration** ({found}). The paper uses {PAPER['changes']} changes x "
-        f"{PAPER['seeds']} seeds"
+        f"> **Reduced configuration** ({found}"
+        + (f"; {pre}" if pre else "")
+        + f"). The paper uses {PAPER['changes']} changes x {PAPER['seeds']} seeds"
         + (f" and iterations {want}" if want else "")
         + "; our numbers are not directly comparable with the paper's."
     )
@@ -283,9 +330,12 @@ def _section(title: str, note: str, blocks: list[tuple[str, str]], reduced: str)
     return "\n".join(parts + [note]).rstrip()
 
 
-def score_sections(df: pd.DataFrame, cells: pd.DataFrame) -> dict[str, str]:
+def score_sections(
+    df: pd.DataFrame, cells: pd.DataFrame, summaries: dict[str, dict] | None = None
+) -> dict[str, str]:
     """{key: markdown} for every score table (paper's Tables I, III, IV, V, the ablations,
-    the variants) whose methods exist, one block per profile."""
+    the variants) whose methods exist, one block per profile; ``summaries`` (by suite)
+    name a pretraining shorter than the profile's in the reduced-configuration note."""
     config = stats.configuration(df)
     present = set(df["suite"])
     out = {}
@@ -303,7 +353,9 @@ def score_sections(df: pd.DataFrame, cells: pd.DataFrame) -> dict[str, str]:
                 )
                 blocks.append((p, score_table(pc, suites, (*methods, *extra), labels)))
         if blocks:
-            out[key] = _section(title, score_note(note), blocks, reduced_note(config, suites))
+            out[key] = _section(
+                title, score_note(note), blocks, reduced_note(config, suites, summaries)
+            )
     return out
 
 
@@ -341,7 +393,10 @@ def table2(df: pd.DataFrame, summaries: dict[str, dict], curves: dict) -> str | 
         "not comparable hardware."
     )
     return _section(
-        "Table II: time to convergence, 2-D navigation", note, blocks, reduced_note(config, suites)
+        "Table II: time to convergence, 2-D navigation",
+        note,
+        blocks,
+        reduced_note(config, suites, summaries),
     )
 
 
@@ -402,10 +457,12 @@ def runs_table(config: dict, summaries: dict[str, dict]) -> str:
             num("wall_seconds_all_sessions" if "wall_seconds_all_sessions" in sm
                 else "wall_seconds", ".1f"), num("env_steps_per_second", ".3g"),
             "-" if spi is None else f"{spi * 1e3:.3g}",
+            pretrain_text(sm),
             f"{sm.get('device_kind', '-')} ({sm.get('platform', '-')})",
         ])  # fmt: skip
     header = ["Suite", "changes x seeds x iterations", "runs", "diverged", "wall s (all sessions)",
-              "env-steps/s", "ms/iteration (single run)", "device"]  # fmt: skip
+              "env-steps/s", "ms/iteration (single run)", "pretraining iterations",
+              "device"]  # fmt: skip
     return markdown_table(header, rows)
 
 
