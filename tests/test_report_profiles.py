@@ -302,3 +302,15 @@ def test_profile_lr_from_summary():
     # the list of names that the sweep writes carries no lr
     assert lr({"nav-I": {"profiles": ["paper", "modern"]}}, "nav-I", "paper") is None
     assert lr({}, "nav-I", "paper") is None
+
+
+def test_one_seed_per_change_shows_no_zero_width_interval():
+    """With one seed per change the stratified bootstrap has nothing to resample: the
+    point is printed alone and marked, not as a certain [x, x] interval."""
+    from irljax.report.compare import _with_ci
+
+    one = [np.array([1.0]), np.array([2.0])]
+    two = [np.array([1.0, 3.0]), np.array([2.0])]
+    assert _with_ci(1.5, 1.5, 1.5, one) == "1.50 (1 seed)"
+    assert _with_ci(1.5, 1.0, 2.0, two) == "1.50 [1.00, 2.00]"
+    assert _with_ci(float("nan"), 0.0, 0.0, one) == "-"

@@ -221,6 +221,17 @@ def step_size_section(df: pd.DataFrame, cells: pd.DataFrame, summaries: dict) ->
     return "## Step-size control\n\n" + "\n\n".join(blocks) + "\n\n" + note
 
 
+def _with_ci(pt: float, lo: float, hi: float, by_change: list[np.ndarray]) -> str:
+    """``pt [lo, hi]``; the point alone (marked) where every change has one seed: the
+    bootstrap over seeds within a change then has nothing to resample, and a
+    zero-width interval would read as certainty."""
+    if not np.isfinite(pt):
+        return "-"
+    if by_change and all(len(a) <= 1 for a in by_change):
+        return f"{pt:.2f} (1 seed)"
+    return f"{pt:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
 def rliable_section(df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0) -> str | None:
     """IQM [95% CI] per method and suite, and P(Proposed > Pretrained), per profile."""
     runs = stats.run_scores(df)
@@ -235,8 +246,9 @@ def rliable_section(df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0) -> str
         for m in methods:
             row = [label(m)]
             for s in suites:
-                pt, lo, hi = stats.iqm_ci(stats.runs_by_change(runs, p, s, m), seed=seed)
-                row.append("-" if not np.isfinite(pt) else f"{pt:.2f} [{lo:.2f}, {hi:.2f}]")
+                by_change = stats.runs_by_change(runs, p, s, m)
+                pt, lo, hi = stats.iqm_ci(by_change, seed=seed)
+                row.append(_with_ci(pt, lo, hi, by_change))
             rows.append(row)
         for a, b in CHAIN:
             row = [f"P({label(a)} > {label(b)})"]
@@ -245,7 +257,7 @@ def rliable_section(df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0) -> str
                 x = stats.runs_by_change(runs, p, s, a, common)
                 y = stats.runs_by_change(runs, p, s, b, common)
                 pt, lo, hi = stats.probability_of_improvement_ci(x, y, seed=seed)
-                row.append("-" if not np.isfinite(pt) else f"{pt:.2f} [{lo:.2f}, {hi:.2f}]")
+                row.append(_with_ci(pt, lo, hi, x + y))
             rows.append(row)
         blocks.append(f"{profile_heading(p)}\n\n" + markdown_table(["Method", *suites], rows))
     if not blocks:
@@ -259,6 +271,6 @@ def rliable_section(df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0) -> str
         "[95% CI]: stratified bootstrap over seeds within each change (2000 resamples, "
         "percentile), so it covers seed-to-seed variation on these changes, while the "
         f"mean {PM} s.e. tables cover change-to-change variation. With one seed per change "
-        "the CI has no width."
+        'there is nothing to resample: the point is shown alone, marked "(1 seed)".'
     )
     return "## IQM and probability of improvement\n\n" + "\n\n".join(blocks) + "\n\n" + note
