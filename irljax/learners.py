@@ -53,17 +53,21 @@ def reinforce() -> Learner:
     ``g`` the surrogate's gradient, or Adam's rescaling of it when ``method.adam`` is 1
     (rllab's VPG uses Adam; the paper's line 11 and the public code's ``torch.optim.SGD``
     are plain ascent). The Adam moments are tracked in both cases (cheap) so the choice
-    stays a traced number."""
+    stays a traced number. ``method.max_grad_norm`` (inf in every profile) bounds the
+    gradient's global norm before the step (``optax.clip_by_global_norm``); the
+    reported ``grad_norm`` is the norm before the bound."""
     adam = optax.scale_by_adam()
 
     def step(params, state, objective: Objective, method):
-        grads = jax.grad(lambda p: -objective.surrogate(p))(params)
+        raw = jax.grad(lambda p: -objective.surrogate(p))(params)
+        clip = optax.clip_by_global_norm(method.max_grad_norm)
+        grads, _ = clip.update(raw, clip.init(raw))
         adam_updates, state = adam.update(grads, state, params)
         use_adam = method.adam > 0.5
         params = jax.tree.map(
             lambda p, a, g: p - method.lr * jnp.where(use_adam, a, g), params, adam_updates, grads
         )
-        return params, state, StepInfo(grad_norm=global_norm(grads))
+        return params, state, StepInfo(grad_norm=global_norm(raw))
 
     return Learner(init=adam.init, step=step)
 

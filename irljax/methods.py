@@ -81,6 +81,11 @@ class MethodParams:
       iw_invert: the public code's IW direction (main.py IW_INV): 1.0 weights
         ``max_j m_j - m_i`` (its default, for negative rewards), 0.0 weights ``m_i``
         (its Hopper setting). Used by WEIGHT_IW_REFERENCE only.
+      max_grad_norm: REINFORCE only: the surrogate's gradient is rescaled to this
+        global norm when it is larger (``optax.clip_by_global_norm``), before the
+        step; inf = no bound (the paper, the public code, every profile). Not in
+        the paper: a bounded step, for testing whether one-update collapses come from
+        large gradients. An adaptation number: pretraining never takes it.
     """
 
     init_from_pretrained: jax.Array
@@ -111,6 +116,7 @@ class MethodParams:
     init_log_std: jax.Array
     active_iterations: jax.Array
     iw_invert: jax.Array
+    max_grad_norm: jax.Array
 
 
 # The base learner's numbers: a profile sets them for every method, and pretraining
@@ -159,6 +165,7 @@ BASE = dict(
     init_log_std=0.0,
     active_iterations=float("inf"),
     iw_invert=1.0,
+    max_grad_norm=float("inf"),
 )
 _KIND_RANGES = {
     "relax_kind": (RELAX_UNIFORM, RELAX_MIXTURE),
@@ -237,7 +244,12 @@ def validate_values(values: dict) -> None:
         if float(values[k]) not in (0.0, 1.0):
             raise ValueError(f"{k} must be 0 or 1, got {values[k]!r}")
     for k, v in values.items():
-        if k not in ("ratio_clip", "active_iterations", "w_hi") and not math.isfinite(float(v)):
+        if k not in (
+            "ratio_clip",
+            "active_iterations",
+            "w_hi",
+            "max_grad_norm",
+        ) and not math.isfinite(float(v)):
             raise ValueError(f"{k} must be a finite number, got {v!r}")
     if not 0.0 <= float(values["relax_mix"]) < 1.0:
         raise ValueError(f"relax_mix must be in [0, 1), got {values['relax_mix']!r}")
@@ -246,6 +258,10 @@ def validate_values(values: dict) -> None:
     for k in ("lr", "ratio_clip", "relaxed_episodes", "active_iterations", "max_kl"):
         if not float(values[k]) >= 0.0:
             raise ValueError(f"{k} must be >= 0, got {values[k]!r}")
+    if not float(values["max_grad_norm"]) > 0.0:
+        raise ValueError(
+            f"max_grad_norm must be > 0 (inf = no bound), got {values['max_grad_norm']!r}"
+        )
 
 
 def method_values(name: str, suite_kind: str = "navigation", **overrides) -> dict:

@@ -70,6 +70,38 @@ def test_reinforce_adam_step_ascends():
     assert float(obj.surrogate(new)) > float(obj.surrogate(params))
 
 
+def test_reinforce_max_grad_norm_bounds_the_step_and_inf_changes_nothing():
+    params, obj = _concave()
+    learner = reinforce()
+    lr = 1e-3
+    g = jax.grad(obj.surrogate)(params)
+    norm = math.sqrt(sum(float(jnp.sum(x**2)) for x in jax.tree.leaves(g)))
+    plain = make_method("pretrained", adam=0.0, lr=lr)
+    new, _, _ = learner.step(params, learner.init(params), obj, plain)
+    bound = norm / 4
+    clipped, _, info = learner.step(
+        params,
+        learner.init(params),
+        obj,
+        make_method("pretrained", adam=0.0, lr=lr, max_grad_norm=bound),
+    )
+    np.testing.assert_allclose(float(info.grad_norm), norm, rtol=1e-5)  # reported before the bound
+    for k in params:  # same direction, a quarter of the step
+        np.testing.assert_allclose(
+            clipped[k] - params[k], (new[k] - params[k]) / 4, rtol=1e-4, atol=1e-9
+        )
+    loose, _, _ = learner.step(
+        params,
+        learner.init(params),
+        obj,
+        make_method("pretrained", adam=0.0, lr=lr, max_grad_norm=norm * 4),
+    )
+    for k in params:  # a bound above the norm (and the default inf) leaves the step exact
+        np.testing.assert_array_equal(loose[k], new[k])
+    with pytest.raises(ValueError, match="max_grad_norm"):
+        make_method("pretrained", max_grad_norm=0.0)
+
+
 # -- 2. the uniform policy's density (paper eq. 9) -----------------------------------
 def test_log_uniform_density_has_the_action_size_factor():
     env = envs.make("nav-I")  # A = 2, raw box [-0.1, 0.1]^2
