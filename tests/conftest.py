@@ -1,11 +1,16 @@
 import collections
 import os
+import pathlib
+import sys
 import threading
 
 import pytest
 
 # Tests run on CPU with small sizes; keep XLA from grabbing all cores' worth of threads.
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+# The scripts of benchmarks/ are tested as modules: `import per_change` in a test.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
 
 
 @pytest.fixture(scope="module")

@@ -3,20 +3,15 @@ repository (a work tree or a bare git directory), the tables' score, and clear e
 
 from __future__ import annotations
 
-import importlib.util
 import pathlib
 import subprocess
 
+import authors_curves as ac
 import numpy as np
 import pandas as pd
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "authors_curves", ROOT / "benchmarks/authors_curves.py"
-)
-ac = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(ac)
 
 
 def _git(repo, *args):

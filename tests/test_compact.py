@@ -3,17 +3,14 @@ per-run scores it writes, and diagnostics of other suites kept."""
 
 from __future__ import annotations
 
-import importlib.util
 import pathlib
 
+import compact
 import numpy as np
 import pandas as pd
 from test_report import make_runs
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("compact", ROOT / "benchmarks/compact.py")
-compact = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(compact)
 
 
 def _runs(suite):

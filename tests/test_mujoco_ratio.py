@@ -3,12 +3,8 @@ rollouts and falls back to a Reacher type's raw row."""
 
 import json
 import pathlib
-import sys
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-import mujoco_ratio  # noqa: E402
+import mujoco_ratio
 
 
 def _suite(

@@ -8,7 +8,6 @@ stricter comparison with our mean's s.e. (RESULTS.md section 0.2).
 
 import json
 import pathlib
-import sys
 
 import numpy as np
 import pytest
@@ -18,7 +17,6 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 @pytest.mark.slow
 def test_public_code_profile_matches_authors_type1_demo():
-    sys.path.insert(0, str(ROOT / "benchmarks"))
     import parity
 
     authors = json.loads((ROOT / "benchmarks/parity/authors_demos.json").read_text())

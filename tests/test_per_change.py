@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import pathlib
 
 import pandas as pd
+import per_change as pc
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("per_change", ROOT / "benchmarks/per_change.py")
-pc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(pc)
 
 
 def _runs():

@@ -2,18 +2,11 @@
 per-change returns must be the sequence run's (same plan, policies and keys), or its
 diagnosis of the H100 run's divergences (RESULTS 6) would be about other runs."""
 
-import pathlib
-import sys
-
 import numpy as np
 import pytest
+import sequence_divergence
 
 from irljax.sequence_run import SequenceSpec, run_sequence
-
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-import sequence_divergence  # noqa: E402
 
 SMALL = dict(
     changes=1,
