@@ -53,9 +53,12 @@ mkdir -p "$M" "$R/report"
 left() { echo $(( DEADLINE - ($(date +%s) - T0) )); }
 
 if [ "${SKIP_INSTALL:-0}" != 1 ]; then
-  # a warm machine keeps .site (git-ignored) from the previous call
+  # a warm machine keeps .site (git-ignored) from the previous call; the wheels are
+  # benchmarks/gpu_wheels.sh's subset where the call carried it, else all of .whl/
+  wheels=.whl-mjx
+  [ -d "$wheels" ] || wheels=.whl
   [ -d .site/mujoco ] && [ -d .site/brax ] || $PY -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
-    --target .site .whl/*.whl 2>&1 | tail -3 | tee -a "$LOG"
+    --target .site "$wheels"/*.whl 2>&1 | tail -3 | tee -a "$LOG"
   export PYTHONPATH=$PWD/.site:$PWD${PYTHONPATH:+:$PYTHONPATH}
 else
   export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
