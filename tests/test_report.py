@@ -295,3 +295,29 @@ def test_pretraining_shorter_than_the_profile_is_named(tmp_path):
     assert report.tables.short_pretraining(report.load_summaries(root)["reacher-II"]) == {}
     assert report.tables.pretrain_text({"pretrain_iterations": {"a": 1, "b": 2}}) == "a 1, b 2"
     assert report.tables.pretrain_text({}) == "-"
+
+
+def test_user_overrides_are_stated_in_the_report(tmp_path):
+    """A run made with `--set` / `--env-set` (session 15: max_grad_norm=20 on Reacher III)
+    must say so above its tables, or they read as the profile's own numbers."""
+    scores = {(m, c, 0): v for m, v in {"random": -70, "pretrained": -20}.items() for c in range(3)}
+    root = tmp_path / "res"
+    for suite, method_ov, env_ov in (
+        ("reacher-III", {"max_grad_norm": 20.0}, {"ctrl_cost": 0.5}),
+        ("reacher-II", {}, {}),
+    ):
+        d = root / suite
+        d.mkdir(parents=True)
+        make_runs(suite, scores).assign(profile="public-code").to_csv(d / "runs.csv", index=False)
+        (d / "summary.json").write_text(json.dumps({"suite": suite}))
+        manifest = {"suite": {"name": suite}, "method_overrides": method_ov,
+                    "env_overrides": env_ov}  # fmt: skip
+        (d / "manifest.json").write_text(json.dumps(manifest))
+    (root / "reacher-II/manifest.json").write_text("{not json")  # unreadable: no line
+    sm = report.load_summaries(root)
+    assert sm["reacher-III"]["overrides"] == {"max_grad_norm": 20.0, "env.ctrl_cost": 0.5}
+    assert "overrides" not in sm["reacher-II"]
+    text = report.write_report(root, tmp_path / "out")["tables"].read_text()
+    head = text.split("## ")[0]
+    assert "**Overrides** (reacher-III" in head and "`max_grad_norm=20`" in head
+    assert "`env.ctrl_cost=0.5`" in head and "(reacher-II," not in head

@@ -180,6 +180,9 @@ def load_summaries(root: str | os.PathLike) -> dict[str, dict]:
                 s["pretrain_iterations"] = used
             if own:
                 s["pretrain_iterations_own"] = own
+            ov = manifest_overrides(d / "manifest.json")
+            if ov:
+                s["overrides"] = ov
             out[s.get("suite", d.name)] = s
     return out
 
@@ -202,6 +205,18 @@ def _manifest_pretrain(path: pathlib.Path) -> tuple[dict[str, int], dict[str, in
     if isinstance(n, int) and not isinstance(n, bool):
         return {p: n for p in profiles}, own
     return {}, own
+
+
+def manifest_overrides(path: pathlib.Path) -> dict[str, float]:
+    """The user's ``--set`` (method) and ``--env-set`` (``env.`` prefixed) numbers recorded
+    in a sweep's ``manifest.json``; empty where there are none or the manifest is absent
+    or unreadable."""
+    try:
+        m = json.loads(path.read_text())
+        method, env = m.get("method_overrides") or {}, m.get("env_overrides") or {}
+        return {**dict(method), **{f"env.{k}": v for k, v in dict(env).items()}}
+    except (OSError, ValueError, TypeError, AttributeError):
+        return {}
 
 
 def own_pretrain(profile: str, suite: str, suite_kind: str) -> int | None:

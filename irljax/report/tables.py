@@ -481,6 +481,24 @@ def header(root, df: pd.DataFrame, summaries: dict[str, dict]) -> str:
         f"Device: {', '.join(devices) if devices else 'unknown (no summary.json)'}.",
         f"Profiles: {profiles} (SPEC section 8; files without a profile column are read "
         "as `modern`).",
+        *overrides_lines(summaries),
         "",
         runs_table(stats.configuration(df), summaries),
     ])  # fmt: skip
+
+
+def overrides_lines(summaries: dict[str, dict]) -> list[str]:
+    """One line per suite run with user overrides (``--set`` / ``--env-set``): its numbers
+    are not the profiles' alone, and the tables below must not read as if they were."""
+    out = []
+    for suite, sm in sorted(summaries.items()):
+        ov = sm.get("overrides") or {}
+        if ov:
+            text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
+                             for k, v in sorted(ov.items()))  # fmt: skip
+            out += [
+                "",
+                f"**Overrides** ({suite}, `--set` / `--env-set`): {text}; these runs are "
+                "not the profiles' own.",
+            ]
+    return out
