@@ -23,8 +23,9 @@ import sys
 import pandas as pd
 
 from irljax.report.load import load_results
+from irljax.report.stats import RUN_KEYS
 
-RUN = ["suite", "profile", "method", "change", "seed"]
+RUN = list(RUN_KEYS)
 
 
 def reach(bounded: pd.DataFrame, free: pd.DataFrame, bound: float, tol: float) -> pd.DataFrame:
@@ -35,12 +36,10 @@ def reach(bounded: pd.DataFrame, free: pd.DataFrame, bound: float, tol: float) -
     m = bounded.merge(free, on=[*RUN, "iteration"], suffixes=("", "_free"))
     if m.empty:
         raise ValueError("the two folders share no run (suite, profile, method, change, seed)")
-    m = m.sort_values([*RUN, "iteration"])
-    g = m.groupby(RUN)
     first_clip = m[m["grad_norm"] > bound].groupby(RUN)["iteration"].min()
     diff = (m["avg_return"] - m["avg_return_free"]).abs() > tol
     first_diff = m[diff].groupby(RUN)["iteration"].min()
-    out = pd.DataFrame(index=g.size().index)
+    out = pd.DataFrame(index=m.groupby(RUN).size().index)
     out["first_clip"] = first_clip.reindex(out.index).astype("Int64")
     out["first_diff"] = first_diff.reindex(out.index).astype("Int64")
     both_na = out["first_clip"].isna() & out["first_diff"].isna()

@@ -3,14 +3,10 @@ per-run scores it writes, and diagnostics of other suites kept."""
 
 from __future__ import annotations
 
-import pathlib
-
 import compact
 import numpy as np
 import pandas as pd
 from test_report import make_runs
-
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _runs(suite):

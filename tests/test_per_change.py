@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import pathlib
-
 import pandas as pd
 import per_change as pc
-
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _runs():

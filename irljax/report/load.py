@@ -175,25 +175,34 @@ def load_summaries(root: str | os.PathLike) -> dict[str, dict]:
         except (json.JSONDecodeError, UnicodeDecodeError):
             continue
         if isinstance(s, dict):
-            used, own = _manifest_pretrain(d / "manifest.json")
+            manifest = _read_manifest(d / "manifest.json")
+            used, own = _manifest_pretrain(manifest)
             if used and "pretrain_iterations" not in s:
                 s["pretrain_iterations"] = used
             if own:
                 s["pretrain_iterations_own"] = own
-            ov = manifest_overrides(d / "manifest.json")
+            ov = manifest_overrides(manifest)
             if ov:
                 s["overrides"] = ov
             out[s.get("suite", d.name)] = s
     return out
 
 
-def _manifest_pretrain(path: pathlib.Path) -> tuple[dict[str, int], dict[str, int]]:
-    """From a sweep's ``manifest.json``: ({profile: pretraining iterations run}, {profile:
-    that profile's own length}); empty where the manifest is absent or unreadable (the
-    summaries written before they carried the length). ``pretrain_iterations: null``
-    there means each profile's own length."""
+def _read_manifest(path: pathlib.Path):
+    """A sweep's parsed ``manifest.json``; None where it is absent or does not parse."""
     try:
-        suite = json.loads(path.read_text())["suite"]
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _manifest_pretrain(manifest) -> tuple[dict[str, int], dict[str, int]]:
+    """From a sweep's parsed ``manifest.json``: ({profile: pretraining iterations run},
+    {profile: that profile's own length}); empty where the manifest is absent or
+    unreadable (the summaries written before they carried the length).
+    ``pretrain_iterations: null`` there means each profile's own length."""
+    try:
+        suite = manifest["suite"]
         profiles = [str(p) for p in suite.get("profiles") or []]
         n = suite["pretrain_iterations"]
         name, kind = str(suite.get("name", "")), str(suite.get("suite_kind", ""))
@@ -207,15 +216,14 @@ def _manifest_pretrain(path: pathlib.Path) -> tuple[dict[str, int], dict[str, in
     return {}, own
 
 
-def manifest_overrides(path: pathlib.Path) -> dict[str, float]:
+def manifest_overrides(manifest) -> dict[str, float]:
     """The user's ``--set`` (method) and ``--env-set`` (``env.`` prefixed) numbers recorded
-    in a sweep's ``manifest.json``; empty where there are none or the manifest is absent
-    or unreadable."""
+    in a sweep's parsed ``manifest.json``; empty where there are none or the manifest is
+    absent or unreadable."""
     try:
-        m = json.loads(path.read_text())
-        method, env = m.get("method_overrides") or {}, m.get("env_overrides") or {}
+        method, env = manifest.get("method_overrides") or {}, manifest.get("env_overrides") or {}
         return {**dict(method), **{f"env.{k}": v for k, v in dict(env).items()}}
-    except (OSError, ValueError, TypeError, AttributeError):
+    except (ValueError, TypeError, AttributeError):
         return {}
 
 
