@@ -77,15 +77,24 @@ def main(argv=None) -> int:
     for name, df in (("bounded", b), ("free", f)):
         tail = df[df["iteration"] > df["iteration"].max() - a.last]
         last[name] = tail.groupby(["profile", "method", "change"])["avg_return"].mean()
-    print(f"\nper method (mean over changes of the last {a.last} iterations' mean return):")
+    above = {
+        name: (df["grad_norm"] > a.bound).groupby([df["profile"], df["method"]]).sum()
+        for name, df in (("bounded", b), ("free", f))
+    }
+    print(
+        f"\nper method (updates with a gradient norm above {a.bound:g} in each folder; "
+        f"the mean over changes and the worst change of the last {a.last} iterations' "
+        "mean return):"
+    )
     for (p, meth), grp in r.groupby(["profile", "method"]):
         same = int(grp["first_clip"].isna().sum())
-        lb = last["bounded"].loc[(p, meth)].mean()
-        lf = last["free"].loc[(p, meth)].mean()
+        lb, lf = last["bounded"].loc[(p, meth)], last["free"].loc[(p, meth)]
         print(
             f"  {p}/{meth}: {len(grp)} runs, {same} never clipped, "
             f"{int(grp['ok'].sum())} follow the rule, {int((~grp['ok']).sum())} break it; "
-            f"last {a.last}: bounded {lb:.2f}, free {lf:.2f}"
+            f"updates above the bound: bounded {int(above['bounded'].loc[(p, meth)])}, "
+            f"free {int(above['free'].loc[(p, meth)])}; last {a.last}: bounded "
+            f"{lb.mean():.2f} (worst {lb.min():.2f}), free {lf.mean():.2f} (worst {lf.min():.2f})"
         )
     return 0 if bool(r["ok"].all()) else 1
 

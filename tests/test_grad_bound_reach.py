@@ -50,4 +50,6 @@ def test_a_difference_without_a_clip_breaks_the_rule(tmp_path, capsys):
         _table(curves).to_csv(d / "runs.csv", index=False)
     rc = gbr.main([str(tmp_path / "b"), str(tmp_path / "f"), "--bound", "20"])
     assert rc == 1
-    assert "1 follow the rule, 1 break it" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "1 follow the rule, 1 break it" in out
+    assert "updates above the bound: bounded 1, free 1" in out  # the norm of 50 in each
