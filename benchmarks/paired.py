@@ -3,9 +3,12 @@ seed-mean score (mean target return over all iterations) minus another's, then m
 s.e. over the changes (the statistic of the report's ordering check, for any pair).
 
     python benchmarks/paired.py RESULTS_DIR --profile paper \
-        --pairs pr:pretrained,iw:pretrained,iw:proposed-ref [--from-iteration K] [--out F]
+        --pairs pr:pretrained,iw:pretrained,iw:proposed-ref [--from-iteration K] \
+        [--to-iteration L] [--out F]
 
 --from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
+--to-iteration L: scores over iterations ..L-1 only (e.g. the first 100 iterations of a
+500-iteration run against a 100-iteration one, with --also).
 --also DIR@TAG (repeatable): another results folder of the same suites, changes and seeds
 (e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
 `--pairs proposed@TAG:proposed` pairs one factor across the two folders by change. Where
@@ -70,6 +73,7 @@ def main() -> None:
     ap.add_argument("--profile", required=True)
     ap.add_argument("--pairs", required=True, help="comma-separated A:B (A minus B)")
     ap.add_argument("--from-iteration", type=int, default=0)
+    ap.add_argument("--to-iteration", type=int, default=None, help="exclusive end")
     ap.add_argument("--out", default=None, help="also write the markdown table here")
     ap.add_argument(
         "--also",
@@ -82,6 +86,12 @@ def main() -> None:
     pairs = [p.split(":") for p in a.pairs.split(",")]
     if any(len(p) != 2 for p in pairs):
         ap.exit(2, f"paired: error: --pairs wants A:B,C:D, got {a.pairs!r}\n")
+    if a.to_iteration is not None and a.to_iteration <= a.from_iteration:
+        ap.exit(
+            2,
+            f"paired: error: --to-iteration ({a.to_iteration}) must be above "
+            f"--from-iteration ({a.from_iteration})\n",
+        )
     extra = []
     for item in a.also:
         folder, sep, tag = item.rpartition("@")
@@ -103,6 +113,10 @@ def main() -> None:
         ap.exit(2, f"paired: error: no profile {a.profile!r} in {a.results}\n")
     if a.from_iteration:
         df = df[df["iteration"] >= a.from_iteration]
+    if a.to_iteration is not None:
+        df = df[df["iteration"] < a.to_iteration]
+    if df.empty:
+        ap.exit(2, f"paired: error: no iterations of {a.results} in the window asked for\n")
     changes = stats.change_scores(df)
     suites = sorted(df["suite"].unique())
     rows = []
@@ -113,7 +127,8 @@ def main() -> None:
             cells.append("-" if n == 0 else diff_text(m, se, f"{verdict(m, se)}, n={n}"))
         rows.append([f"{x} - {y}", *cells])
     text = markdown_table(["A - B", *suites], rows) + (
-        f"\n\nProfile `{a.profile}`, iterations {a.from_iteration}.. ; per change, seed-mean "
+        f"\n\nProfile `{a.profile}`, iterations {a.from_iteration}.."
+        f"{'' if a.to_iteration is None else a.to_iteration - 1} ; per change, seed-mean "
         "scores; mean +- s.e. over the "
         f"changes (n); holds / fails: more than {Z:g} s.e. above / below 0, else tie.\n"
     )

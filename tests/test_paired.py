@@ -58,6 +58,11 @@ def test_paired_difference_per_change_and_from_an_iteration(tmp_path):
     # with iteration 0 the outlier adds 100 / 3 to every change's score
     r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b")
     assert f"+{2 + 100 / 3:.2f} +- {se:.2f}" in r.stdout, r.stdout
+    # --to-iteration 1: iteration 0 alone, where a carries the outlier
+    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b", "--to-iteration", "1")
+    assert r.returncode == 0, r.stderr
+    assert f"| a - b | +102.00 +- {se:.2f} (holds, n=3) |" in r.stdout, r.stdout
+    assert "iterations 0..0 ;" in r.stdout
 
 
 def test_paired_across_two_folders_by_change(tmp_path):
@@ -94,6 +99,20 @@ def test_paired_bad_input_is_a_clear_error(tmp_path):
     assert r.returncode == 2 and "no profile 'nope'" in r.stderr
     r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a-b")
     assert r.returncode == 2 and "A:B" in r.stderr
+    r = _paired(
+        str(tmp_path),
+        "--profile",
+        "paper",
+        "--pairs",
+        "a:b",
+        "--from-iteration",
+        "2",
+        "--to-iteration",
+        "2",
+    )
+    assert r.returncode == 2 and "must be above" in r.stderr
+    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b", "--from-iteration", "5")
+    assert r.returncode == 2 and "no iterations" in r.stderr
 
 
 def test_paired_across_folders_refuses_other_draws(tmp_path):
