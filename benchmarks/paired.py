@@ -12,8 +12,11 @@ s.e. over the changes (the statistic of the report's ordering check, for any pai
 --also DIR@TAG (repeatable): another results folder of the same suites, changes and seeds
 (e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
 `--pairs proposed@TAG:proposed` pairs one factor across the two folders by change. Where
-both folders hold a suite's manifest.json, its env, suite seed and number of changes
-must agree (they fix the changes drawn), else it is an error.
+both folders hold a suite's manifest.json, its env and suite seed must agree (they fix
+the changes drawn), else it is an error. The number of changes may differ: change c is
+drawn from its own key (`irljax.plan.change_params` folds c into the suite's), so a
+10-change run's changes are a 20-change run's first 10, and a pair is over the changes
+both folders have (its n).
 
 RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parquet).
 """
@@ -31,8 +34,9 @@ from irljax.report.compare import Z, diff_text, verdict
 from irljax.report.load import load_results, results_dirs
 from irljax.report.tables import markdown_table
 
-#: the manifest's suite fields that fix which changes are drawn
-SAME_DRAW = ("env", "seed", "changes")
+#: the manifest's suite fields that fix which changes are drawn (change c's draw does
+#: not depend on how many there are: tests/test_paired.py checks it)
+SAME_DRAW = ("env", "seed")
 
 
 def _draws(root: pathlib.Path) -> dict[str, dict]:

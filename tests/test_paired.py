@@ -129,3 +129,47 @@ def test_paired_across_folders_refuses_other_draws(tmp_path):
     (tmp_path / "two" / "s" / "manifest.json").write_text(json.dumps(manifest))
     r = _paired(str(tmp_path / "one"), "--also", f"{tmp_path / 'two'}@x", *args)
     assert r.returncode == 0 and "| a@x - a | +0.00 +- 0.00" in r.stdout, r.stderr + r.stdout
+
+
+def test_paired_across_folders_with_fewer_changes_pairs_the_shared_ones(tmp_path):
+    # the second folder holds changes 0 and 1 only (a 2-change run of the same suite):
+    # b raised by (5, 0)[change]; the pair is over the two changes both have
+    _runs(tmp_path / "one" / "s")
+    df = make_runs("s", {("b", c, s): 10.0 * c + (5.0, 0.0)[c] for c in range(2) for s in range(2)})
+    df["profile"] = "paper"
+    (tmp_path / "two" / "s").mkdir(parents=True)
+    df.to_csv(tmp_path / "two" / "s" / "runs.csv", index=False)
+    for name, n in (("one", 3), ("two", 2)):
+        manifest = {"suite": {"name": "s", "env": "point", "seed": 0, "changes": n}}
+        (tmp_path / name / "s" / "manifest.json").write_text(json.dumps(manifest))
+    r = _paired(
+        str(tmp_path / "one"),
+        "--also",
+        f"{tmp_path / 'two'}@x",
+        "--profile",
+        "paper",
+        "--pairs",
+        "b@x:b",
+    )
+    assert r.returncode == 0, r.stderr
+    se = np.std([5.0, 0.0], ddof=1) / np.sqrt(2)
+    assert f"| b@x - b | +2.50 +- {se:.2f} (tie, n=2) |" in r.stdout, r.stdout
+
+
+def test_a_change_is_drawn_the_same_whatever_the_number_of_changes():
+    # what lets paired.py pair a 10-change folder with a 20-change one by change
+    import dataclasses
+
+    import jax
+
+    from irljax.plan import change_params, pretrain_keys
+    from irljax.suites import get_suite
+
+    s = get_suite("nav-II")
+    few, many = dataclasses.replace(s, changes=3), dataclasses.replace(s, changes=7)
+    for a, b in zip(change_params(few), change_params(many), strict=True):
+        for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y)[:3])
+    np.testing.assert_array_equal(
+        jax.random.key_data(pretrain_keys(few)), jax.random.key_data(pretrain_keys(many))[:3]
+    )
