@@ -99,19 +99,10 @@ def test_paired_bad_input_is_a_clear_error(tmp_path):
     assert r.returncode == 2 and "no profile 'nope'" in r.stderr
     r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a-b")
     assert r.returncode == 2 and "A:B" in r.stderr
-    r = _paired(
-        str(tmp_path),
-        "--profile",
-        "paper",
-        "--pairs",
-        "a:b",
-        "--from-iteration",
-        "2",
-        "--to-iteration",
-        "2",
-    )
+    ab = [str(tmp_path), "--profile", "paper", "--pairs", "a:b"]
+    r = _paired(*ab, "--from-iteration", "2", "--to-iteration", "2")
     assert r.returncode == 2 and "must be above" in r.stderr
-    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b", "--from-iteration", "5")
+    r = _paired(*ab, "--from-iteration", "5")
     assert r.returncode == 2 and "no iterations" in r.stderr
 
 
