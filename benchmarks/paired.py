@@ -9,7 +9,7 @@ s.e. over the changes (the statistic of the report's ordering check, for any pai
 --from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
 --to-iteration L: scores over iterations ..L-1 only (e.g. the first 100 iterations of a
 500-iteration run against a 100-iteration one, with --also).
---also DIR@TAG (repeatable): another results folder of the same suites, changes and seeds
+--also DIR@TAG (repeatable): another results folder of the same suites and seeds
 (e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
 `--pairs proposed@TAG:proposed` pairs one factor across the two folders by change. Where
 both folders hold a suite's manifest.json, its env and suite seed must agree (they fix
