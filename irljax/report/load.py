@@ -206,7 +206,7 @@ def _manifest_pretrain(manifest) -> tuple[dict[str, int], dict[str, int]]:
         profiles = [str(p) for p in suite.get("profiles") or []]
         n = suite["pretrain_iterations"]
         name, kind = str(suite.get("name", "")), str(suite.get("suite_kind", ""))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    except (KeyError, TypeError, AttributeError):  # None, or not a sweep's manifest
         return {}, {}
     own = {p: v for p in profiles if (v := own_pretrain(p, name, kind)) is not None}
     if n is None:
