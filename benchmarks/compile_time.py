@@ -25,7 +25,14 @@ import time
 import jax
 import numpy as np
 
-from irljax.plan import adapt_keys, plan_suite, pretrain_chunk, pretrain_keys, profile_change_params
+from irljax.plan import (
+    adapt_keys,
+    plan_suite,
+    pretrain_chunk,
+    pretrain_keys,
+    pretrain_rows,
+    profile_change_params,
+)
 from irljax.sharding import _broadcast, _take, put_sharded, sharded_vmap
 from irljax.suites import get_suite
 from irljax.train import init_policy_shapes, make_adapt
@@ -76,7 +83,7 @@ def suite_args(suite, out):
     prev, new = profile_change_params(suite)
     c = suite.changes
     n_pre = pretrain_chunk(plan)
-    needed = np.unique(plan.index["pc"])[:n_pre]
+    needed = pretrain_rows(plan)[:n_pre]
     needed = np.resize(needed, n_pre)
     dummy = init_policy_shapes(plan.cfg)
     pre_args = (

@@ -264,6 +264,14 @@ def validate_values(values: dict) -> None:
         )
 
 
+def uses_pretrained(values: dict) -> bool:
+    """Whether a method's numbers use theta*_{t-1}: it starts from it
+    (``init_from_pretrained``) or may reuse it as the behaviour policy (PRPG's
+    ``reuse_prob``, Algorithm 4). Random and Scratch use neither: their runs need no
+    pretraining."""
+    return float(values["init_from_pretrained"]) > 0.5 or float(values["reuse_prob"]) > 0.0
+
+
 def method_values(name: str, suite_kind: str = "navigation", **overrides) -> dict:
     """The numbers of a named method (:data:`BASE` + its table entry + overrides)."""
     table = method_overrides(suite_kind)

@@ -309,10 +309,20 @@ class Plan:
     method_overrides: dict | None = None
 
 
+def pretrain_rows(plan: Plan) -> np.ndarray:
+    """The rows of :func:`profile_change_params` whose pretrained policy some run uses
+    (:func:`irljax.methods.uses_pretrained`; none for a sweep of Random or Scratch
+    alone, or of changes other than ``--change``'s), sorted."""
+    uses = np.array([M.uses_pretrained(v.values) for v in plan.variants], bool)
+    idx = plan.index
+    return np.unique(idx["pc"][uses[idx["method"]]])
+
+
 def pretrain_chunk(plan: Plan) -> int:
-    """Policies per pretraining call: the policies some run needs, at most the adaptation
-    chunk's batch, padded to a multiple of the device count."""
-    n = np.unique(plan.index["pc"]).size
+    """Policies per pretraining call: the policies some run uses (:func:`pretrain_rows`),
+    at most the adaptation chunk's batch, padded to a multiple of the device count (0
+    where no run uses one)."""
+    n = pretrain_rows(plan).size
     n_dev = plan.mesh.devices.size
     return min(plan.batch, int(math.ceil(n / n_dev) * n_dev))
 

@@ -51,6 +51,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     pretrain_chunk,
     pretrain_keys,
     pretrain_lengths,
+    pretrain_rows,
     profile_change_params,
     run_index,
     train_config,
@@ -142,9 +143,9 @@ def programs_for(plan: Plan, env: str | None = None) -> Programs:
 
 def _pretrain_args(plan: Plan, prev):
     """``args_for(sel)``: the pretraining program's host arguments for items ``sel`` of
-    the rows some run needs (``np.unique(plan.index["pc"])``)."""
+    the rows some run uses (:func:`irljax.plan.pretrain_rows`)."""
     c = plan.suite.changes
-    needed = np.unique(plan.index["pc"])
+    needed = pretrain_rows(plan)
     dummy = init_policy_shapes(plan.cfg)
     keys = HostKeys.of(pretrain_keys(plan.suite))
     prev, scratch = host(prev), host(plan.scratch)
@@ -216,9 +217,9 @@ def _compile_jobs(ready: _Ready, programs: Programs, measure_latency: bool) -> l
     rows = len(plan.suite.profiles) * plan.suite.changes
     theta = _broadcast(init_policy_shapes(plan.cfg), rows)  # stands in for pretraining's
     jobs = []
-    if not exists(_pretrain_path(plan)):
+    n = pretrain_rows(plan).size
+    if n and not exists(_pretrain_path(plan)):
         chunk = pretrain_chunk(plan)
-        n = np.unique(plan.index["pc"]).size
         args = _pretrain_args(plan, ready.prev)(np.arange(chunk) % n)
         jobs.append(Job("sweep_pretrain", programs.pretrain, put_sharded(args, plan.mesh)))
     n_chunks, done = _chunks_on_disk(plan)
@@ -232,14 +233,20 @@ def _compile_jobs(ready: _Ready, programs: Programs, measure_latency: bool) -> l
 
 
 def _pretrain(plan: Plan, prev, progress: bool, fn=None, timings=None):
-    """Phase 1: one pretrained policy per (profile, change) that some run needs, one
+    """Phase 1: one pretrained policy per (profile, change) that some run uses, one
     program (``fn``: :attr:`Programs.pretrain`). Returns policies and curves for every
-    row of :func:`profile_change_params` (rows no run needs, e.g. other changes under
-    ``--change``, stay zero)."""
+    row of :func:`profile_change_params` (rows no run uses stay zero, their curves NaN:
+    other changes under ``--change``, or every row of a sweep of Random or Scratch
+    alone, which then pretrains nothing)."""
     suite, c = plan.suite, plan.suite.changes
     rows = len(suite.profiles) * c
-    needed = np.unique(plan.index["pc"])
+    needed = pretrain_rows(plan)
     path = _pretrain_path(plan)
+    if needed.size == 0:
+        if progress:
+            print(f"[{suite.name}] no method uses a pretrained policy: none trained", flush=True)
+        theta = _broadcast(init_policy_shapes(plan.cfg), rows)
+        return theta, np.full((rows, plan.pre_cfg.iterations), np.nan, np.float32), 0.0
     if exists(path):
         pre = load_tree(path, "pretrained policies")
         want = jax.tree.map(lambda x: (rows,) + tuple(x.shape), init_policy_shapes(plan.cfg))
@@ -572,7 +579,8 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     horizon = cfg.horizon or make_env(cfg.env).horizon
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
-    final = pre_returns[np.unique(plan.index["pc"]), -10:]
+    used = pretrain_rows(plan)
+    final = pre_returns[used, -10:]
     # rows are profile-major: [profiles, changes, last 10 iterations]
     by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
     pre_ok = np.isfinite(final).all(axis=1)
@@ -602,7 +610,11 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
             if np.isfinite(last).any()
         },
         "target_eval_iterations": cfg.target_eval_iterations,
-        "pretrain_iterations": pretrain_lengths(plan.suite),
+        "pretrain_iterations": {  # of the profiles some run pretrained for
+            p: n
+            for i, (p, n) in enumerate(pretrain_lengths(plan.suite).items())
+            if np.any(used // plan.suite.changes == i)
+        },
     }
     return add_session(
         summary, plan.out / f"summary{plan.tag}.json", wall, seconds, int(computed), pre_seconds

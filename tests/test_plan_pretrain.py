@@ -114,3 +114,17 @@ def test_target_eval_window_follows_prpg_decay():
     assert train_config(hop).target_eval_iterations == 10
     nav = dataclasses.replace(get_suite("nav-I"), profiles=("public-code",))
     assert train_config(nav).target_eval_iterations == 31
+
+
+def test_pretrain_rows_are_those_of_methods_using_the_old_policy(tmp_path):
+    from irljax.plan import plan_suite, pretrain_chunk, pretrain_rows
+
+    def rows(methods, profiles=("paper", "public-code"), change=None, **ov):
+        suite = dataclasses.replace(_suite(profiles=profiles), changes=3, methods=methods)
+        plan = plan_suite(suite, tmp_path / "x", None, ov or None, None, change, None)
+        return pretrain_rows(plan).tolist(), pretrain_chunk(plan)
+
+    assert rows(("random", "scratch")) == ([], 0)  # fresh starts, nothing reused
+    assert rows(("random", "prpg"))[0] == list(range(6))  # PRPG reuses theta*_{t-1}
+    assert rows(("random", "pretrained"), change=[1])[0] == [1, 4]
+    assert rows(("random",), reuse_prob=0.5)[0] == list(range(6))  # --set reaches it

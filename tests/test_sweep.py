@@ -63,6 +63,25 @@ def test_outputs_and_tidy_results(small_run):
     assert not np.allclose(a, b)
 
 
+def test_random_alone_pretrains_nothing_and_runs_the_same_numbers(small_run, small_suite, tmp_path):
+    # Random starts fresh and reuses nothing: a sweep of it alone skips pretraining, and
+    # its runs (the same keys, the same first chunk) are the mixed sweep's, bit for bit
+    _, out, _ = small_run
+    alone = tmp_path / "random"
+    run_suite(small_suite("nav-I", methods=("random",)), alone, chunk_size=4,
+              progress=False, measure_latency=False)  # fmt: skip
+    assert not list(alone.glob("pretrain*"))
+    summary = json.loads((alone / "summary.json").read_text())
+    assert summary["pretrain_iterations"] == {} and summary["pretrain_final_return_mean"] is None
+    assert summary["pretrain_seconds_this_session"] == 0.0
+    key = ["change", "seed", "iteration"]
+    mixed = pd.read_csv(out / "runs.csv").query("method == 'random'").sort_values(key)
+    one = pd.read_csv(alone / "runs.csv").sort_values(key)
+    np.testing.assert_array_equal(one.avg_return.to_numpy(), mixed.avg_return.to_numpy())
+    mixed_summary = json.loads((out / "summary.json").read_text())
+    assert mixed_summary["pretrain_iterations"] == {"modern": 6}
+
+
 def test_resume_recomputes_nothing(small_run):
     suite, out, res = small_run
     stamp = {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
