@@ -3,7 +3,12 @@ cd /tmp/cpuw
 B=".venv/bin/python -m irljax run"
 A="--profiles public-code --methods prpg --changes 20 --seeds 1 --quiet --iterations 500 --pretrain-iterations 500"
 # the pretrained policies of the folders the PRPG column is paired with (same suite,
-# profile, overrides, counts: what this run would compute), copied to skip 20 min each
+# profile, overrides, counts, changes), copied in (20 min each saved), so that PRPG
+# reuses the very theta*_{t-1} their Pretrained and Proposed started from:
+#   /tmp/r1b/out         = reacher-500/reacher-I           (code 0.1.0+b8b861ecf22a)
+#   /tmp/r20/reacher-II  = reacher-500/reacher-II          (code 0.1.0+ea7de3721aff)
+#   /tmp/clip/reacher-III = reacher-500-clip/clip20/reacher-III (code 0.1.0+b8b861ecf22a)
+# This run: /tmp/cpuw at commit 8a128af (code 0.1.0+b8b861ecf22a).
 mkdir -p /tmp/prpg/reacher-I && cp -r /tmp/r1b/out/pretrain /tmp/prpg/reacher-I/
 ( time $B reacher-I $A --out /tmp/prpg/reacher-I ) > /tmp/prpg/log-reacher-I.txt 2>&1
 mkdir -p /tmp/prpg/reacher-II && cp -r /tmp/r20/reacher-II/pretrain /tmp/prpg/reacher-II/
