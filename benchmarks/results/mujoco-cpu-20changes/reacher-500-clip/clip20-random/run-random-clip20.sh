@@ -7,4 +7,4 @@ done
 # Before reacher-II started, its pretraining was copied in from session 15's bounded
 # Reacher II folder (the same code_version 0.1.0+b8b861ecf22a, changes and keys):
 #   mkdir -p /tmp/rb/reacher-II && cp -r /tmp/clip2/reacher-II/pretrain /tmp/rb/reacher-II/
-# (Random does not use the pretrained policies; the sweep pretrains for every suite.)
+# (Random does not use the pretrained policies; the sweep pretrained for every suite until commit 01c2fcd, session 17.)
