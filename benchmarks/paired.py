@@ -9,6 +9,9 @@ s.e. over the changes (the statistic of the report's ordering check, for any pai
 --from-iteration K: scores over iterations K.. only (e.g. past the relaxed iterations).
 --to-iteration L: scores over iterations ..L-1 only (e.g. the first 100 iterations of a
 500-iteration run against a 100-iteration one, with --also).
+--by-run: pair by run (change, seed), not by change: mean +- s.e. over the runs both
+methods have (the paper's tables: over 20 runs), for a folder of several seeds; the
+run with the same (change, seed) has the same key under every method and folder.
 --also DIR@TAG (repeatable): another results folder of the same suites and seeds
 (e.g. the same run with one --set changed); its methods are named METHOD@TAG, so
 `--pairs proposed@TAG:proposed` pairs one factor across the two folders by change. Where
@@ -78,6 +81,7 @@ def main() -> None:
     ap.add_argument("--pairs", required=True, help="comma-separated A:B (A minus B)")
     ap.add_argument("--from-iteration", type=int, default=0)
     ap.add_argument("--to-iteration", type=int, default=None, help="exclusive end")
+    ap.add_argument("--by-run", action="store_true", help="pair by (change, seed)")
     ap.add_argument("--out", default=None, help="also write the markdown table here")
     ap.add_argument(
         "--also",
@@ -121,6 +125,8 @@ def main() -> None:
         df = df[df["iteration"] < a.to_iteration]
     if df.empty:
         ap.exit(2, f"paired: error: no iterations of {a.results} in the window asked for\n")
+    if a.by_run:  # one "change" per run: change_scores then averages over one seed
+        df = df.assign(change=df["change"] * (int(df["seed"].max()) + 1) + df["seed"])
     changes = stats.change_scores(df)
     suites = sorted(df["suite"].unique())
     rows = []
@@ -132,9 +138,13 @@ def main() -> None:
         rows.append([f"{x} - {y}", *cells])
     text = markdown_table(["A - B", *suites], rows) + (
         f"\n\nProfile `{a.profile}`, iterations {a.from_iteration}.."
-        f"{'' if a.to_iteration is None else a.to_iteration - 1} ; per change, seed-mean "
-        "scores; mean +- s.e. over the "
-        f"changes (n); holds / fails: more than {Z:g} s.e. above / below 0, else tie.\n"
+        f"{'' if a.to_iteration is None else a.to_iteration - 1} ; "
+        + (
+            "per run (change, seed), scores; mean +- s.e. over the runs (n)"
+            if a.by_run
+            else "per change, seed-mean scores; mean +- s.e. over the changes (n)"
+        )
+        + f"; holds / fails: more than {Z:g} s.e. above / below 0, else tie.\n"
     )
     print(text)
     if a.out:

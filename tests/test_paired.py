@@ -65,6 +65,17 @@ def test_paired_difference_per_change_and_from_an_iteration(tmp_path):
     assert "iterations 0..0 ;" in r.stdout
 
 
+def test_paired_by_run_pairs_each_change_and_seed(tmp_path):
+    _runs(tmp_path / "s")
+    r = _paired(str(tmp_path), "--profile", "paper", "--pairs", "a:b", "--from-iteration",
+                "1", "--by-run")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    d = [1.0, 1.0, 2.0, 2.0, 3.0, 3.0]  # two seeds of each change
+    se = np.std(d, ddof=1) / np.sqrt(6)
+    assert f"| a - b | +2.00 +- {se:.2f} (holds, n=6) |" in r.stdout, r.stdout
+    assert "per run (change, seed)" in r.stdout
+
+
 def test_paired_across_two_folders_by_change(tmp_path):
     # the second folder: the same run with b raised by (5, 0, 1)[change]
     _runs(tmp_path / "one" / "s")
