@@ -27,49 +27,12 @@ RESULTS_DIR: a suite folder or a folder of suite folders (runs.csv / runs.parque
 from __future__ import annotations
 
 import argparse
-import json
 import pathlib
-
-import pandas as pd
 
 from irljax.report import stats
 from irljax.report.compare import Z, diff_text, verdict
-from irljax.report.load import load_results, results_dirs
+from irljax.report.load import load_merged, parse_also
 from irljax.report.tables import markdown_table
-
-#: the manifest's suite fields that fix which changes are drawn (change c's draw does
-#: not depend on how many there are: tests/test_paired.py checks it)
-SAME_DRAW = ("env", "seed")
-
-
-def _draws(root: pathlib.Path) -> dict[str, dict]:
-    """suite name -> its manifest's SAME_DRAW fields, for every suite folder
-    :func:`load_results` reads under ``root`` that has a manifest.json."""
-    out = {}
-    for d in results_dirs(root):
-        path = d / "manifest.json"
-        if not path.is_file():
-            continue
-        try:
-            suite = json.loads(path.read_text())["suite"]
-        except (ValueError, KeyError, TypeError) as e:
-            raise ValueError(f"{path} is not a readable manifest ({e})") from e
-        out[str(suite.get("name", d.name))] = {k: suite.get(k) for k in SAME_DRAW}
-    return out
-
-
-def check_same_draws(main: pathlib.Path, draws: dict[str, dict], other: pathlib.Path) -> None:
-    """Raise ValueError when a suite of ``other`` was drawn with other changes than the
-    same suite in ``main`` (whose :func:`_draws` are ``draws``)."""
-    theirs = _draws(other)
-    for name in sorted(set(draws) & set(theirs)):
-        a, b = draws[name], theirs[name]
-        bad = [f"{k}: {a[k]!r} vs {b[k]!r}" for k in SAME_DRAW if a[k] != b[k]]
-        if bad:
-            raise ValueError(
-                f"suite {name!r} of {other} was not drawn like the one in {main} "
-                f"({'; '.join(bad)}); pairing by change would compare different changes"
-            )
 
 
 def main() -> None:
@@ -100,21 +63,9 @@ def main() -> None:
             f"paired: error: --to-iteration ({a.to_iteration}) must be above "
             f"--from-iteration ({a.from_iteration})\n",
         )
-    extra = []
-    for item in a.also:
-        folder, sep, tag = item.rpartition("@")
-        if not sep or not folder or not tag or "/" in tag:
-            ap.exit(2, f"paired: error: --also wants DIR@TAG, got {item!r}\n")
-        extra.append((pathlib.Path(folder), tag))
     try:
-        root = pathlib.Path(a.results)
-        df = load_results(root)
-        draws = _draws(root) if extra else {}
-        for folder, tag in extra:
-            more = load_results(folder)  # first: its errors name a missing folder
-            check_same_draws(root, draws, folder)
-            more["method"] = more["method"].astype(str) + "@" + tag
-            df = pd.concat([df, more], ignore_index=True)
+        extra = [parse_also(item) for item in a.also]
+        df = load_merged(pathlib.Path(a.results), extra)
     except (OSError, ValueError) as e:
         ap.exit(2, f"paired: error: {e}\n")
     if a.profile not in set(df["profile"]):

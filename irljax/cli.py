@@ -2,7 +2,7 @@
 
     irljax bench  [--suites nav-I,nav-II,nav-III] [--out DIR] [options]   run suites + report
     irljax run    SUITE [SUITE ...] [--change I] [--out DIR] [options]    suites (or a change)
-    irljax report RESULTS_DIR [--out DIR]                                 tables + figures
+    irljax report RESULTS_DIR [--out DIR] [--also DIR[@TAG]]              tables + figures
     irljax sequence SUITE [--n-changes N] [--stream] [--out DIR] [options]  issue 12
     irljax fig4   [--out PATH]                                            Fig. 4-style picture
     irljax render SUITE_DIR [--method M] [--change C] [--seed S]          MJX before/after HTML
@@ -346,8 +346,10 @@ def cmd_run(args) -> int:
 
 def cmd_report(args) -> int:
     from irljax.report import write_report
+    from irljax.report.load import parse_also
 
-    paths = write_report(pathlib.Path(args.results), args.out)
+    also = [parse_also(a, need_tag=False) for a in args.also]
+    paths = write_report(pathlib.Path(args.results), args.out, also)
     for k, p in paths.items():
         print(f"{k}: {p}")
     return 0
@@ -458,6 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="tables and figures from an existing results folder")
     rep.add_argument("results", help="results root (holding <suite>/runs.csv) or one suite folder")
     rep.add_argument("--out", help="where to write (default: the results folder)")
+    rep.add_argument(
+        "--also",
+        action="append",
+        default=[],
+        metavar="DIR[@TAG]",
+        help="another results folder of the same suites and changes, merged in (repeatable): "
+        "its methods keep their names, or become METHOD@TAG with DIR@TAG",
+    )
     rep.set_defaults(func=cmd_report)
 
     f = sub.add_parser("fig4", help="Fig. 4-style picture of sampled navigation environments")

@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from irljax import methods as M
 from irljax import plan as PL
 from irljax.sequence import make_sequence
 from irljax.sequence_plan import (
@@ -54,7 +55,15 @@ from irljax.sequence_tables import (
     stream_frames,
     write_outputs,
 )
-from irljax.sharding import HostKeys, _chunked, _progress, _take, host, sharded_vmap
+from irljax.sharding import (
+    HostKeys,
+    _broadcast,
+    _chunked,
+    _progress,
+    _take,
+    host,
+    sharded_vmap,
+)
 from irljax.store import (
     CheckpointError,
     _lock,
@@ -70,11 +79,25 @@ from irljax.suites import Suite
 from irljax.train import init_policy_shapes, make_adapt, make_env
 
 
+def uses_pretraining(plan: SeqPlan) -> bool:
+    """Whether some method of the plan starts from, or reuses, the policy pretrained on
+    M_0 (:func:`irljax.methods.uses_pretrained`); a sequence or stream of Random or
+    Scratch alone restarts from a fresh init on every change and needs none."""
+    return any(M.uses_pretrained(v.values) for v in plan.variants)
+
+
 def _pretrain(plan: SeqPlan, envs_ps, progress: bool):
-    """One policy per (profile, sequence) on M_0, one program (resumed when saved)."""
+    """One policy per (profile, sequence) on M_0, one program (resumed when saved). Where
+    no method uses it (:func:`uses_pretraining`) nothing is trained or written: zero
+    policies stand in (no run reads them) and the curves are NaN."""
     suite = plan.suite
     rows = len(suite.profiles) * suite.changes
     path = plan.out / "pretrain"
+    if not uses_pretraining(plan):
+        if progress:
+            print(f"[{suite.name}] no method uses a pretrained policy: none trained", flush=True)
+        theta = _broadcast(init_policy_shapes(plan.cfg), rows)
+        return theta, np.full((rows, plan.pre_cfg.iterations), np.nan, np.float32)
     if exists(path):
         pre = load_tree(path, "pretrained policies")
         want = jax.tree.map(lambda x: (rows,) + tuple(x.shape), init_policy_shapes(plan.cfg))
@@ -103,7 +126,7 @@ def _pretrain(plan: SeqPlan, envs_ps, progress: bool):
         return (
             keys[sel % suite.changes],
             _take(first, sel),
-            jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (len(sel),) + x.shape), dummy),
+            _broadcast(dummy, len(sel)),
             _take(scratch, sel // suite.changes),
         )
 
@@ -291,7 +314,7 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "seeds": plan.suite.seeds,
         "n_changes": plan.spec.n_changes,
         "iterations_per_change": plan.period if plan.spec.kind == "stream" else cfg.iterations,
-        "pretrain_iterations": plan.pre_cfg.iterations,
+        "pretrain_iterations": plan.pre_cfg.iterations if uses_pretraining(plan) else 0,
         "batch_episodes": cfg.batch_episodes,
         "horizon": horizon,
         "triggers": list(plan.spec.triggers) if plan.spec.kind == "stream" else None,
@@ -306,7 +329,9 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "compute_seconds_this_session": seconds,
         "runs_computed_this_session": int(computed),
         "env_steps_per_second": steps / seconds if seconds else None,
-        "pretrain_final_return_mean": float(np.nanmean(pre_returns[:, -10:])),
+        "pretrain_final_return_mean": (
+            float(np.nanmean(pre_returns[:, -10:])) if uses_pretraining(plan) else None
+        ),
         "diverged_runs": int(
             (~gathered["finite"].reshape(len(gathered["finite"]), -1).all(1)).sum()
         ),
@@ -328,5 +353,6 @@ __all__ = [
     "sequence_frame",
     "sequence_params",
     "stream_frames",
+    "uses_pretraining",
     "write_outputs",
 ]

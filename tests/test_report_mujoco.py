@@ -119,3 +119,47 @@ def test_packed_run_table_is_read(tmp_path, suffix):
     df = fake_suite(tmp_path, "swimmer", gz=True)
     got = report.load_results(tmp_path)
     assert len(got) == len(df) and set(got["suite"]) == {"swimmer"}
+
+
+def _only(root, suite, methods, manifest):
+    """fake_suite's public-code runs of ``methods`` alone, with a manifest."""
+    df = fake_suite(root, suite)
+    keep = df[(df.profile == "public-code") & df.method.isin(methods)]
+    keep.to_csv(root / suite / "runs.csv", index=False)
+    (root / suite / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_report_merges_a_method_run_in_another_folder_and_says_from_where(tmp_path):
+    """--also: PRPG run on its own (with a --set) joins the Table IV of the other methods'
+    folder; the header names each folder, its methods and its overrides; a method in two
+    folders, or folders drawn with other changes, is a clear error."""
+    from irljax.cli import main
+    from irljax.report.load import ResultsError
+
+    suite = {"name": "reacher-I", "env": "reacher", "seed": 0, "changes": 2}
+    one, two = tmp_path / "one", tmp_path / "two"
+    _only(one, "reacher-I", ("random", "pretrained", "proposed"), {"suite": suite})
+    ov = {"suite": suite, "method_overrides": {"max_grad_norm": 20.0}}
+    _only(two, "reacher-I", ("prpg",), ov)
+
+    def prpg_row(text):
+        block = text.split("## Table IV:")[1].split("### Profile `public-code`")[1]
+        return next(line for line in block.splitlines() if line.startswith("| PRPG |"))
+
+    alone = report.write_report(one, tmp_path / "a")["tables"].read_text()
+    assert prpg_row(alone).split("|")[2].strip() == "-"
+    assert "Merged from" not in alone
+    assert main(["report", str(one), "--out", str(tmp_path / "b"), "--also", str(two)]) == 0
+    text = (tmp_path / "b" / "tables.md").read_text()
+    # PRPG on reacher-I: -19 + mean(change 0, 1) + mean(iterations 0..5) = -16.00 +- 0.50
+    assert prpg_row(text).split("|")[2].strip() == "-16.00 +- 0.50"
+    assert f"- reacher-I: prpg from `{two}`; overrides `max_grad_norm=20`" in text
+    assert f"- reacher-I: pretrained, proposed, random from `{one}`; overrides none" in text
+    with pytest.raises(ResultsError, match="in both .* pass --also"):
+        report.write_report(one, tmp_path / "c", also=[(one, None)])
+    tagged = report.write_report(one, tmp_path / "d", also=[(one, "again")])["tables"]
+    assert "pretrained@again, proposed@again, random@again from" in tagged.read_text()
+    _only(tmp_path / "three", "reacher-I", ("prpg",), {"suite": {**suite, "seed": 7}})
+    with pytest.raises(ResultsError, match="seed: 0 vs 7"):
+        report.write_report(one, tmp_path / "e", also=[(tmp_path / "three", None)])
+    assert not (tmp_path / "c").exists() and not (tmp_path / "e").exists()

@@ -224,3 +224,31 @@ def test_the_command_line_of_irljax_sequence_does_not_block_resuming(tmp_path, m
         (root / rel).write_text("x = 1\n")
         assert changed == (rel == "irljax/sequence_run.py"), rel
     assert all((ROOT / rel).is_file() for rel in files)  # the real names, not stale ones
+
+
+def test_a_sequence_of_random_alone_pretrains_nothing_and_matches_the_mixed_run(tmp_path):
+    """Random restarts from a fresh init on every change: alone it trains no policy on
+    M_0 and writes no pretrain folder, and its runs are, bit for bit, Random's runs in a
+    sequence that also holds Pretrained (their keys are the run's, not the method's)."""
+    import json
+
+    from irljax.sequence_run import run_sequence, uses_pretraining
+
+    kw = dict(changes=2, seeds=1, iterations=3, pretrain_iterations=2, batch_episodes=2)
+    spec = SequenceSpec(n_changes=2)
+    cfg = {"horizon": 8}
+    alone = get_suite("nav-I", methods=("random",), profiles=("corrected",), **kw)
+    mixed = get_suite("nav-I", methods=("random", "pretrained"), profiles=("corrected",), **kw)
+    assert not uses_pretraining(plan_sequence(alone, spec, tmp_path / "p"))
+    assert uses_pretraining(plan_sequence(mixed, spec, tmp_path / "p"))
+    a = run_sequence(alone, spec, tmp_path / "a", config_overrides=cfg, progress=False)
+    b = run_sequence(mixed, spec, tmp_path / "b", config_overrides=cfg, progress=False)
+    assert not (tmp_path / "a" / "pretrain").exists()
+    assert (tmp_path / "b" / "pretrain").exists()
+    rand = b.plan.index["method"] == 0
+    assert rand.sum() == a.plan.index["method"].size == 2
+    for k in ("avg_return", "final_return"):
+        np.testing.assert_array_equal(a.gathered[k], b.gathered[k][rand], err_msg=k)
+    s = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert s["pretrain_iterations"] == 0 and s["pretrain_final_return_mean"] is None
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["pretrain_iterations"] == 2

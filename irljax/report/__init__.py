@@ -26,7 +26,13 @@ import pathlib
 from collections.abc import Sequence
 
 from irljax.report import compare, figures, load, paper, stats, tables
-from irljax.report.load import ResultsError, load_results, load_summaries
+from irljax.report.load import (
+    ResultsError,
+    load_merged,
+    load_results,
+    load_summaries,
+    parse_also,
+)
 from irljax.report.paper import GROUPS, PAPER, PROFILES
 from irljax.report.render_pages import report_links
 from irljax.report.stats import (
@@ -65,6 +71,14 @@ __all__ = [
 ]
 
 
+#: the help of ``--also`` (``irljax report`` and ``python -m irljax.report``)
+ALSO_HELP = (
+    "another results folder of the same suites and changes, merged in (repeatable): its "
+    "methods keep their names, or become METHOD@TAG with DIR@TAG; a method may come from "
+    "one folder only"
+)
+
+
 def build_tables(df, summaries: dict[str, dict] | None = None, curves=None) -> dict[str, str]:
     """{key: markdown section} for every table whose suites/methods exist in ``df``, in the
     paper's order (Table II right after Table I), then the comparisons."""
@@ -96,14 +110,21 @@ def _atomic_write_text(path: pathlib.Path, text: str) -> None:
 
 
 def write_report(
-    root: str | os.PathLike, out: str | os.PathLike | None = None
+    root: str | os.PathLike,
+    out: str | os.PathLike | None = None,
+    also: Sequence[tuple[pathlib.Path, str | None]] = (),
 ) -> dict[str, pathlib.Path]:
     """Write ``tables.md`` and the figures (PNG) for the results under ``root`` into
     ``out`` (default ``root``). Returns {"tables": path, "fig5": path, ...}; figures and
     tables whose data are absent are skipped. Nothing is written into the runs folders
-    unless ``out`` is one of them."""
+    unless ``out`` is one of them.
+
+    ``also``: (folder, tag or None) pairs, other sweeps of the same suites and changes
+    merged in (:func:`irljax.report.load.load_merged`: e.g. a method run on its own);
+    the report's header lists which folder each method came from and its overrides.
+    Timings and devices are ``root``'s."""
     root = pathlib.Path(root)
-    df = load_results(root)
+    df, sources = load_merged(root, also, with_sources=True)
     summaries = load_summaries(root)
     out_dir = pathlib.Path(out) if out is not None else root
     if out_dir.exists() and not out_dir.is_dir():
@@ -116,6 +137,9 @@ def write_report(
     known = {s for g in GROUPS.values() for s in g}
     other = sorted(set(df["suite"]) - known)
     body = [tables.header(root, df, summaries), ""]
+    if also:
+        folders = [root, *(f for f, _ in also)]
+        body += [tables.sources_lines(folders, sources, load_summaries), ""]
     if other:
         body += [f"Suites not in any paper table (ignored here): {', '.join(other)}.", ""]
     body += [t + "\n" for t in sections.values()]
@@ -132,9 +156,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="Tables and figures from irljax sweep results.")
     ap.add_argument("root", help="results root (holds <suite>/runs.csv or runs.parquet)")
     ap.add_argument("--out", default=None, help="output folder (default: the root)")
+    ap.add_argument("--also", action="append", default=[], metavar="DIR[@TAG]", help=ALSO_HELP)
     args = ap.parse_args(argv)
     try:
-        paths = write_report(args.root, args.out)
+        also = [parse_also(a, need_tag=False) for a in args.also]
+        paths = write_report(args.root, args.out, also)
     except (OSError, ValueError) as e:
         ap.exit(2, f"irljax report: error: {e}\n")
     for name, p in paths.items():

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+from collections.abc import Sequence
 
 import pandas as pd
 
@@ -157,6 +158,97 @@ def load_results(root: str | os.PathLike) -> pd.DataFrame:
             seen[s] = d
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
+
+
+#: the manifest's suite fields that fix which changes are drawn (change c's draw does
+#: not depend on how many there are: tests/test_paired.py checks it)
+SAME_DRAW = ("env", "seed")
+
+
+def suite_draws(root: pathlib.Path) -> dict[str, dict]:
+    """suite name -> its manifest's :data:`SAME_DRAW` fields, for every suite folder
+    :func:`load_results` reads under ``root`` that has a manifest.json."""
+    out = {}
+    for d in results_dirs(pathlib.Path(root)):
+        path = d / "manifest.json"
+        if not path.is_file():
+            continue
+        try:
+            suite = json.loads(path.read_text())["suite"]
+        except (ValueError, KeyError, TypeError) as e:
+            raise ResultsError(f"{path} is not a readable manifest ({e})") from e
+        out[str(suite.get("name", d.name))] = {k: suite.get(k) for k in SAME_DRAW}
+    return out
+
+
+def check_same_draws(main: pathlib.Path, draws: dict[str, dict], other: pathlib.Path) -> None:
+    """Raise :class:`ResultsError` when a suite of ``other`` was drawn with other changes
+    than the same suite in ``main`` (whose :func:`suite_draws` are ``draws``)."""
+    theirs = suite_draws(other)
+    for name in sorted(set(draws) & set(theirs)):
+        a, b = draws[name], theirs[name]
+        bad = [f"{k}: {a[k]!r} vs {b[k]!r}" for k in SAME_DRAW if a[k] != b[k]]
+        if bad:
+            raise ResultsError(
+                f"suite {name!r} of {other} was not drawn like the one in {main} "
+                f"({'; '.join(bad)}); pairing by change would compare different changes"
+            )
+
+
+def parse_also(item: str, need_tag: bool = True) -> tuple[pathlib.Path, str | None]:
+    """``DIR@TAG`` (or, where ``need_tag`` is False, ``DIR``) -> (folder, tag or None).
+    A folder whose own name holds an ``@`` needs an explicit tag."""
+    folder, sep, tag = item.rpartition("@")
+    if not sep:
+        if need_tag:
+            raise ValueError(f"--also wants DIR@TAG, got {item!r}")
+        return pathlib.Path(item), None
+    if not folder or not tag or "/" in tag:
+        raise ValueError(f"--also wants DIR@TAG{'' if need_tag else ' or DIR'}, got {item!r}")
+    return pathlib.Path(folder), tag
+
+
+def load_merged(
+    root: str | os.PathLike,
+    also: Sequence[tuple[pathlib.Path, str | None]] = (),
+    with_sources: bool = False,
+):
+    """:func:`load_results` of ``root`` and of every ``also`` folder, in one table. A
+    folder with a tag has its methods renamed METHOD@TAG (the same method under another
+    setting); one without keeps their names (methods run in a separate sweep of the same
+    changes). The suites both hold must have been drawn alike (:func:`check_same_draws`),
+    and a (suite, profile, method) may come from one folder only: else a
+    :class:`ResultsError` that names both. With ``with_sources``: (table, {(suite,
+    profile, method): which folder it came from, 0 for ``root``, i for ``also[i - 1]``})."""
+    root = pathlib.Path(root)
+    df = load_results(root)
+    source = dict.fromkeys(_cells(df), 0)
+    folders = [root, *(f for f, _ in also)]
+    if not also:
+        return (df, source) if with_sources else df
+    draws = suite_draws(root)
+    frames = [df]
+    for i, (folder, tag) in enumerate(also, 1):
+        more = load_results(folder)  # first: its errors name a missing folder
+        check_same_draws(root, draws, folder)
+        if tag:
+            more["method"] = more["method"].astype(str) + "@" + tag
+        for k in _cells(more):
+            if k in source:
+                raise ResultsError(
+                    f"{'/'.join(k)} (suite/profile/method) is in both {folders[source[k]]} and "
+                    f"{folder}; pass --also {folder}@TAG to name the second one's methods "
+                    "METHOD@TAG"
+                )
+            source[k] = i
+        frames.append(more)
+    df = pd.concat(frames, ignore_index=True)
+    return (df, source) if with_sources else df
+
+
+def _cells(df: pd.DataFrame) -> list[tuple[str, str, str]]:
+    keys = df[["suite", "profile", "method"]].drop_duplicates().astype(str)
+    return [tuple(r) for r in keys.itertuples(index=False)]
 
 
 def load_summaries(root: str | os.PathLike) -> dict[str, dict]:

@@ -59,8 +59,12 @@ def _header(summary: dict) -> str:
     what = (
         f"{summary['sequences']} sequence(s) x {summary['seeds']} seeds, "
         f"{summary['n_changes']} changes, {summary['iterations_per_change']} iterations per "
-        f"change, m = {summary['batch_episodes']}, H = {summary['horizon']}, pretraining "
-        f"{summary['pretrain_iterations']} iterations on M_0"
+        f"change, m = {summary['batch_episodes']}, H = {summary['horizon']}, "
+        + (
+            f"pretraining {summary['pretrain_iterations']} iterations on M_0"
+            if summary["pretrain_iterations"]
+            else "no pretraining (no method uses it)"
+        )
     )
     return (
         f"{what}; {summary['runs']} runs on {summary['devices']} x {dev}, "

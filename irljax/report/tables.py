@@ -487,6 +487,24 @@ def header(root, df: pd.DataFrame, summaries: dict[str, dict]) -> str:
     ])  # fmt: skip
 
 
+def sources_lines(folders, sources: dict, read_summaries) -> str:
+    """Where each suite's methods came from, for a report merged from several
+    ``folders`` (``sources``: {(suite, profile, method): index into ``folders``}), with each folder's
+    overrides: a row built from two sweeps must say so, and under which settings each
+    ran."""
+    lines = ["**Merged from** (`--also`; timings and devices above are the first folder's):"]
+    for i, folder in enumerate(folders):
+        sm = read_summaries(folder)
+        mine = [k for k, f in sources.items() if f == i]
+        for suite in sorted({k[0] for k in mine}):
+            methods = sorted({m for s, _, m in mine if s == suite})
+            ov = (sm.get(suite) or {}).get("overrides") or {}
+            text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
+                             for k, v in sorted(ov.items())) or "none"  # fmt: skip
+            lines.append(f"- {suite}: {', '.join(methods)} from `{folder}`; overrides {text}")
+    return "\n".join(lines)
+
+
 def overrides_lines(summaries: dict[str, dict]) -> list[str]:
     """One line per suite run with user overrides (``--set`` / ``--env-set``): its numbers
     are not the profiles' alone, and the tables below must not read as if they were."""
