@@ -155,6 +155,12 @@ def test_report_merges_a_method_run_in_another_folder_and_says_from_where(tmp_pa
     assert prpg_row(text).split("|")[2].strip() == "-16.00 +- 0.50"
     assert f"- reacher-I: prpg from `{two}`; overrides `max_grad_norm=20`" in text
     assert f"- reacher-I: pretrained, proposed, random from `{one}`; overrides none" in text
+    # a suite only the second folder holds gets its runs-table row from its summary
+    _only(two, "reacher-III", ("prpg",), {"suite": {**suite, "name": "reacher-III"}})
+    assert main(["report", str(one), "--out", str(tmp_path / "f"), "--also", str(two)]) == 0
+    text = (tmp_path / "f" / "tables.md").read_text()
+    assert "| reacher-III | 2 x 1 x 6 | 18 | - | - | - | - | - | Fake (-) |" in text
+    assert f"- reacher-III: prpg from `{two}`; overrides none" in text
     with pytest.raises(ResultsError, match="in both .* pass --also"):
         report.write_report(one, tmp_path / "c", also=[(one, None)])
     tagged = report.write_report(one, tmp_path / "d", also=[(one, "again")])["tables"]

@@ -122,10 +122,13 @@ def write_report(
     ``also``: (folder, tag or None) pairs, other sweeps of the same suites and changes
     merged in (:func:`irljax.report.load.load_merged`: e.g. a method run on its own);
     the report's header lists which folder each method came from and its overrides.
-    Timings and devices are ``root``'s."""
+    A suite's timings and device are those of the first folder holding it."""
     root = pathlib.Path(root)
     df, sources = load_merged(root, also, with_sources=True)
     summaries = load_summaries(root)
+    for folder, _ in also:
+        for suite, sm in load_summaries(folder).items():
+            summaries.setdefault(suite, sm)
     out_dir = pathlib.Path(out) if out is not None else root
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"report output {out_dir} is a file, not a folder")

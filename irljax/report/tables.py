@@ -492,7 +492,10 @@ def sources_lines(folders, sources: dict, read_summaries) -> str:
     ``folders`` (``sources``: {(suite, profile, method): index into ``folders``}), with each folder's
     overrides: a row built from two sweeps must say so, and under which settings each
     ran."""
-    lines = ["**Merged from** (`--also`; timings and devices above are the first folder's):"]
+    lines = [
+        "**Merged from** (`--also`; a suite's timings and device above are those of the "
+        "first folder holding it):"
+    ]
     for i, folder in enumerate(folders):
         sm = read_summaries(folder)
         mine = [k for k, f in sources.items() if f == i]
