@@ -168,4 +168,9 @@ def test_report_merges_a_method_run_in_another_folder_and_says_from_where(tmp_pa
     _only(tmp_path / "three", "reacher-I", ("prpg",), {"suite": {**suite, "seed": 7}})
     with pytest.raises(ResultsError, match="seed: 0 vs 7"):
         report.write_report(one, tmp_path / "e", also=[(tmp_path / "three", None)])
-    assert not (tmp_path / "c").exists() and not (tmp_path / "e").exists()
+    # two --also folders are checked against each other too, not only against the root
+    four = tmp_path / "four"
+    _only(four, "reacher-III", ("random",), {"suite": {**suite, "name": "reacher-III", "seed": 7}})
+    with pytest.raises(ResultsError, match=f"reacher-III.*not drawn like the one in {two}"):
+        report.write_report(one, tmp_path / "g", also=[(two, None), (four, None)])
+    assert not any((tmp_path / d).exists() for d in "ceg")

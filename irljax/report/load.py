@@ -181,16 +181,20 @@ def suite_draws(root: pathlib.Path) -> dict[str, dict]:
     return out
 
 
-def check_same_draws(main: pathlib.Path, draws: dict[str, dict], other: pathlib.Path) -> None:
+def check_same_draws(drawn: dict[str, tuple[dict, pathlib.Path]], other: pathlib.Path) -> None:
     """Raise :class:`ResultsError` when a suite of ``other`` was drawn with other changes
-    than the same suite in ``main`` (whose :func:`suite_draws` are ``draws``)."""
-    theirs = suite_draws(other)
-    for name in sorted(set(draws) & set(theirs)):
-        a, b = draws[name], theirs[name]
+    than the same suite in the folders read before it (``drawn``: suite -> its
+    :func:`suite_draws` fields and the first folder that had them); add ``other``'s
+    suites to ``drawn``."""
+    for name, b in sorted(suite_draws(other).items()):
+        if name not in drawn:
+            drawn[name] = (b, other)
+            continue
+        a, first = drawn[name]
         bad = [f"{k}: {a[k]!r} vs {b[k]!r}" for k in SAME_DRAW if a[k] != b[k]]
         if bad:
             raise ResultsError(
-                f"suite {name!r} of {other} was not drawn like the one in {main} "
+                f"suite {name!r} of {other} was not drawn like the one in {first} "
                 f"({'; '.join(bad)}); pairing by change would compare different changes"
             )
 
@@ -216,9 +220,9 @@ def load_merged(
     """:func:`load_results` of ``root`` and of every ``also`` folder, in one table. A
     folder with a tag has its methods renamed METHOD@TAG (the same method under another
     setting); one without keeps their names (methods run in a separate sweep of the same
-    changes). The suites both hold must have been drawn alike (:func:`check_same_draws`),
-    and a (suite, profile, method) may come from one folder only: else a
-    :class:`ResultsError` that names both. With ``with_sources``: (table, {(suite,
+    changes). A suite two folders hold must have been drawn alike in both
+    (:func:`check_same_draws`), and a (suite, profile, method) may come from one folder
+    only: else a :class:`ResultsError` that names both. With ``with_sources``: (table, {(suite,
     profile, method): which folder it came from, 0 for ``root``, i for ``also[i - 1]``})."""
     root = pathlib.Path(root)
     df = load_results(root)
@@ -226,11 +230,11 @@ def load_merged(
     folders = [root, *(f for f, _ in also)]
     if not also:
         return (df, source) if with_sources else df
-    draws = suite_draws(root)
+    drawn = {name: (d, root) for name, d in suite_draws(root).items()}
     frames = [df]
     for i, (folder, tag) in enumerate(also, 1):
         more = load_results(folder)  # first: its errors name a missing folder
-        check_same_draws(root, draws, folder)
+        check_same_draws(drawn, folder)
         if tag:
             more["method"] = more["method"].astype(str) + "@" + tag
         for k in _cells(more):
