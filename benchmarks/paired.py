@@ -65,7 +65,7 @@ def main() -> None:
         )
     try:
         extra = [parse_also(item) for item in a.also]
-        df = load_merged(pathlib.Path(a.results), extra)
+        df = load_merged(pathlib.Path(a.results), extra, same_runs=False)
     except (OSError, ValueError) as e:
         ap.exit(2, f"paired: error: {e}\n")
     if a.profile not in set(df["profile"]):

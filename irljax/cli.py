@@ -22,6 +22,7 @@ import pathlib
 import sys
 
 from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-exported)
+    ALSO_HELP,
     _kv,
     _literal,
     _positive,
@@ -460,14 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="tables and figures from an existing results folder")
     rep.add_argument("results", help="results root (holding <suite>/runs.csv) or one suite folder")
     rep.add_argument("--out", help="where to write (default: the results folder)")
-    rep.add_argument(
-        "--also",
-        action="append",
-        default=[],
-        metavar="DIR[@TAG]",
-        help="another results folder of the same suites and changes, merged in (repeatable): "
-        "its methods keep their names, or become METHOD@TAG with DIR@TAG",
-    )
+    rep.add_argument("--also", action="append", default=[], metavar="DIR[@TAG]", help=ALSO_HELP)
     rep.set_defaults(func=cmd_report)
 
     f = sub.add_parser("fig4", help="Fig. 4-style picture of sampled navigation environments")

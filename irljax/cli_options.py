@@ -103,3 +103,12 @@ def add_execution_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup
         help="call jax.distributed.initialize() first (multi-host; outside Slurm/MPI/TPU set JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES, JAX_PROCESS_ID)",
     )
     return e
+
+
+#: the help of ``--also`` (``irljax report`` and ``python -m irljax.report``)
+ALSO_HELP = (
+    "another results folder of the same suites, changes, seeds and iterations, merged in "
+    "(repeatable): its methods keep their names (e.g. PRPG run on its own fills the PRPG "
+    "row), or become METHOD@TAG with DIR@TAG (shown in the IQM and final-return tables, "
+    "not as a paper row); a method may come from one folder only"
+)

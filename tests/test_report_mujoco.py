@@ -161,8 +161,11 @@ def test_report_merges_a_method_run_in_another_folder_and_says_from_where(tmp_pa
     text = (tmp_path / "f" / "tables.md").read_text()
     assert "| reacher-III | 2 x 1 x 6 | 18 | - | - | - | - | - | Fake (-) |" in text
     assert f"- reacher-III: prpg from `{two}`; overrides none" in text
-    with pytest.raises(ResultsError, match="in both .* pass --also"):
-        report.write_report(one, tmp_path / "c", also=[(one, None)])
+    import shutil
+
+    shutil.copytree(one, tmp_path / "copy")
+    with pytest.raises(ResultsError, match="in both .* from one folder only"):
+        report.write_report(one, tmp_path / "c", also=[(tmp_path / "copy", None)])
     tagged = report.write_report(one, tmp_path / "d", also=[(one, "again")])["tables"]
     assert "pretrained@again, proposed@again, random@again from" in tagged.read_text()
     _only(tmp_path / "three", "reacher-I", ("prpg",), {"suite": {**suite, "seed": 7}})
@@ -174,3 +177,39 @@ def test_report_merges_a_method_run_in_another_folder_and_says_from_where(tmp_pa
     with pytest.raises(ResultsError, match=f"reacher-III.*not drawn like the one in {two}"):
         report.write_report(one, tmp_path / "g", also=[(two, None), (four, None)])
     assert not any((tmp_path / d).exists() for d in "ceg")
+
+
+def test_report_merge_refuses_runs_that_are_not_comparable_and_names_variants(tmp_path):
+    """A merged suite must hold the same runs and iterations in every folder (its
+    all-iteration means are compared), a folder without a manifest has unknown
+    overrides, a tagged step-size variant keeps its lr, a folder path may hold an '@',
+    and a suite in two folders counts the runs of both."""
+    from irljax.report.load import ResultsError, parse_also, tagged
+
+    suite = {"name": "reacher-I", "env": "reacher", "seed": 0, "changes": 2}
+    one = tmp_path / "one"
+    _only(one, "reacher-I", ("random", "pretrained", "proposed"), {"suite": suite})
+    longer = tmp_path / "longer"
+    df = fake_suite(longer, "reacher-I", iterations=8)
+    df[(df.profile == "public-code") & (df.method == "prpg")].to_csv(
+        longer / "reacher-I" / "runs.csv", index=False
+    )
+    with pytest.raises(ResultsError, match="2 changes x 1 seeds, 2 runs, 8 iterations against"):
+        report.write_report(one, tmp_path / "x", also=[(longer, None)])
+    assert not (tmp_path / "x").exists()
+    at = tmp_path / "a@b"  # a folder whose name holds an '@', and no manifest.json
+    fake_suite(at, "reacher-I")
+    keep = pd.read_csv(at / "reacher-I" / "runs.csv")
+    keep = keep[(keep.profile == "public-code") & (keep.method == "prpg")]
+    keep.to_csv(at / "reacher-I" / "runs.csv", index=False)
+    assert parse_also(str(at), need_tag=False) == (at, None)
+    assert parse_also(f"{at}@t", need_tag=False) == (at, "t")
+    with pytest.raises(ValueError, match="not starting with 'lr='"):
+        parse_also(f"{at}@lr=2")
+    text = report.write_report(one, tmp_path / "y", also=[(at, None)])["tables"].read_text()
+    assert f"prpg from `{at}`; overrides unknown (no manifest.json)" in text
+    # the runs table counts the runs of both folders: 3 + 1 methods x 2 changes
+    assert "| reacher-I | 2 x 1 x 6 | 8 | 0 |" in text
+    assert tagged("iw@lr=0.05", "x") == "iw@x@lr=0.05" and tagged("iw", "x") == "iw@x"
+    with pytest.raises(ResultsError, match="is the results root itself"):
+        report.write_report(one, tmp_path / "z", also=[(one, None)])

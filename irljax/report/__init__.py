@@ -25,6 +25,7 @@ import os
 import pathlib
 from collections.abc import Sequence
 
+from irljax.cli_options import ALSO_HELP
 from irljax.report import compare, figures, load, paper, stats, tables
 from irljax.report.load import (
     ResultsError,
@@ -71,14 +72,6 @@ __all__ = [
 ]
 
 
-#: the help of ``--also`` (``irljax report`` and ``python -m irljax.report``)
-ALSO_HELP = (
-    "another results folder of the same suites and changes, merged in (repeatable): its "
-    "methods keep their names, or become METHOD@TAG with DIR@TAG; a method may come from "
-    "one folder only"
-)
-
-
 def build_tables(df, summaries: dict[str, dict] | None = None, curves=None) -> dict[str, str]:
     """{key: markdown section} for every table whose suites/methods exist in ``df``, in the
     paper's order (Table II right after Table I), then the comparisons."""
@@ -122,13 +115,15 @@ def write_report(
     ``also``: (folder, tag or None) pairs, other sweeps of the same suites and changes
     merged in (:func:`irljax.report.load.load_merged`: e.g. a method run on its own);
     the report's header lists which folder each method came from and its overrides.
-    A suite's timings and device are those of the first folder holding it."""
+    A suite several folders hold counts the runs of all (``runs``, ``diverged``), adds
+    their wall seconds and lists their devices; its rates are the first folder's."""
     root = pathlib.Path(root)
-    df, sources = load_merged(root, also, with_sources=True)
+    df, merged = load_merged(root, also, with_sources=True)
     summaries = load_summaries(root)
-    for folder, _ in also:
-        for suite, sm in load_summaries(folder).items():
-            summaries.setdefault(suite, sm)
+    if also:
+        summaries = tables.merge_summaries(
+            df, [summaries, *(load_summaries(f) for f, _ in also)], merged
+        )
     out_dir = pathlib.Path(out) if out is not None else root
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"report output {out_dir} is a file, not a folder")
@@ -141,8 +136,7 @@ def write_report(
     other = sorted(set(df["suite"]) - known)
     body = [tables.header(root, df, summaries), ""]
     if also:
-        folders = [root, *(f for f, _ in also)]
-        body += [tables.sources_lines(folders, sources, load_summaries), ""]
+        body += [tables.sources_lines(merged), ""]
     if other:
         body += [f"Suites not in any paper table (ignored here): {', '.join(other)}.", ""]
     body += [t + "\n" for t in sections.values()]

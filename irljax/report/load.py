@@ -17,6 +17,7 @@ Every error names the file or folder at fault.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pathlib
@@ -24,7 +25,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from irljax.report.paper import LEGACY_PROFILE
+from irljax.report.paper import LEGACY_PROFILE, LR_TAG
 
 REQUIRED = ("suite", "method", "change", "seed", "iteration", "avg_return")
 ROW_KEYS = ("suite", "profile", "method", "change", "seed", "iteration")
@@ -163,96 +164,175 @@ def load_results(root: str | os.PathLike) -> pd.DataFrame:
 #: the manifest's suite fields that fix which changes are drawn (change c's draw does
 #: not depend on how many there are: tests/test_paired.py checks it)
 SAME_DRAW = ("env", "seed")
+#: what else two folders merged into one table must share (:func:`load_merged` with
+#: ``same_runs``): the manifest's suite and config fields that shape every run's score
+SAME_RUNS = ("iterations", "pretrain_iterations", "batch_episodes", "learner", "suite_kind")
+SAME_CONFIG = ("horizon", "hidden", "cg_iters", "ls_steps")
 
 
-def suite_draws(root: pathlib.Path) -> dict[str, dict]:
-    """suite name -> its manifest's :data:`SAME_DRAW` fields, for every suite folder
-    :func:`load_results` reads under ``root`` that has a manifest.json."""
+def suite_manifests(root: pathlib.Path) -> dict[str, dict]:
+    """suite name -> {"draw": its :data:`SAME_DRAW` fields, "runs": its :data:`SAME_RUNS`
+    and :data:`SAME_CONFIG` fields, "overrides": its ``--set`` / ``--env-set``}, for every
+    suite folder :func:`load_results` reads under ``root`` that has a manifest.json."""
     out = {}
     for d in results_dirs(pathlib.Path(root)):
         path = d / "manifest.json"
         if not path.is_file():
             continue
         try:
-            suite = json.loads(path.read_text())["suite"]
-        except (ValueError, KeyError, TypeError) as e:
+            m = json.loads(path.read_text())
+            suite, config = m["suite"], m.get("config") or {}
+            out[str(suite.get("name", d.name))] = {
+                "draw": {k: suite.get(k) for k in SAME_DRAW},
+                "runs": {
+                    **{k: suite.get(k) for k in SAME_RUNS},
+                    **{f"config.{k}": config.get(k) for k in SAME_CONFIG},
+                },
+                "overrides": manifest_overrides(m),
+            }
+        except (ValueError, KeyError, TypeError, AttributeError) as e:
             raise ResultsError(f"{path} is not a readable manifest ({e})") from e
-        out[str(suite.get("name", d.name))] = {k: suite.get(k) for k in SAME_DRAW}
     return out
 
 
-def check_same_draws(drawn: dict[str, tuple[dict, pathlib.Path]], other: pathlib.Path) -> None:
+def check_same_draws(
+    seen: dict[str, tuple[dict, pathlib.Path]], other: pathlib.Path, same_runs: bool = False
+) -> dict[str, dict]:
     """Raise :class:`ResultsError` when a suite of ``other`` was drawn with other changes
-    than the same suite in the folders read before it (``drawn``: suite -> its
-    :func:`suite_draws` fields and the first folder that had them); add ``other``'s
-    suites to ``drawn``."""
-    for name, b in sorted(suite_draws(other).items()):
-        if name not in drawn:
-            drawn[name] = (b, other)
+    than the same suite in the folders read before it (``seen``: suite -> its
+    :func:`suite_manifests` entry and the first folder that had it), or, with
+    ``same_runs``, was run with other iterations, batch, pretraining or network; add
+    ``other``'s suites to ``seen``. Returns ``other``'s :func:`suite_manifests`."""
+    theirs = suite_manifests(other)
+    for name, b in sorted(theirs.items()):
+        if name not in seen:
+            seen[name] = (b, other)
             continue
-        a, first = drawn[name]
-        bad = [f"{k}: {a[k]!r} vs {b[k]!r}" for k in SAME_DRAW if a[k] != b[k]]
-        if bad:
-            raise ResultsError(
-                f"suite {name!r} of {other} was not drawn like the one in {first} "
-                f"({'; '.join(bad)}); pairing by change would compare different changes"
-            )
+        a, first = seen[name]
+        for part, what in (("draw", "pairing by change would compare different changes"),
+                           ("runs", "their scores are not comparable in one table")):  # fmt: skip
+            if part == "runs" and not same_runs:
+                continue
+            bad = [f"{k}: {a[part][k]!r} vs {v!r}" for k, v in b[part].items() if a[part][k] != v]
+            if bad:
+                verb = "drawn" if part == "draw" else "run"
+                raise ResultsError(
+                    f"suite {name!r} of {other} was not {verb} like the one in {first} "
+                    f"({'; '.join(bad)}); {what}"
+                )
+    return theirs
 
 
 def parse_also(item: str, need_tag: bool = True) -> tuple[pathlib.Path, str | None]:
     """``DIR@TAG`` (or, where ``need_tag`` is False, ``DIR``) -> (folder, tag or None).
-    A folder whose own name holds an ``@`` needs an explicit tag."""
+    Where the tag is optional, an existing folder is taken whole (its path may hold an
+    ``@``). A tag holds no ``/`` and does not start with ``lr=`` (the step-size variants'
+    ``@lr=``)."""
+    if not need_tag and pathlib.Path(item).is_dir():
+        return pathlib.Path(item), None
     folder, sep, tag = item.rpartition("@")
     if not sep:
         if need_tag:
             raise ValueError(f"--also wants DIR@TAG, got {item!r}")
         return pathlib.Path(item), None
-    if not folder or not tag or "/" in tag:
-        raise ValueError(f"--also wants DIR@TAG{'' if need_tag else ' or DIR'}, got {item!r}")
+    if not folder or not tag or "/" in tag or tag.startswith("lr="):
+        raise ValueError(
+            f"--also wants DIR@TAG{'' if need_tag else ' or DIR'} (a TAG without '/', not "
+            f"starting with 'lr='), got {item!r}"
+        )
     return pathlib.Path(folder), tag
+
+
+def tagged(method: str, tag: str) -> str:
+    """``METHOD@TAG``; a step-size variant ``iw@lr=0.05`` becomes ``iw@TAG@lr=0.05``."""
+    base, sep, lr = method.partition(LR_TAG)
+    return f"{base}@{tag}{sep}{lr}"
+
+
+@dataclasses.dataclass
+class Merged:
+    """What :func:`load_merged` read: ``folders`` (the root first), ``source``:
+    {(suite, profile, method): index into folders}, ``overrides``: {(index, suite): the
+    folder's ``--set`` / ``--env-set`` for it, or None where it has no manifest}."""
+
+    folders: list[pathlib.Path]
+    source: dict[tuple[str, str, str], int]
+    overrides: dict[tuple[int, str], dict | None]
 
 
 def load_merged(
     root: str | os.PathLike,
     also: Sequence[tuple[pathlib.Path, str | None]] = (),
     with_sources: bool = False,
+    same_runs: bool = True,
 ):
     """:func:`load_results` of ``root`` and of every ``also`` folder, in one table. A
-    folder with a tag has its methods renamed METHOD@TAG (the same method under another
-    setting); one without keeps their names (methods run in a separate sweep of the same
-    changes). A suite two folders hold must have been drawn alike in both
-    (:func:`check_same_draws`), and a (suite, profile, method) may come from one folder
-    only: else a :class:`ResultsError` that names both. With ``with_sources``: (table, {(suite,
-    profile, method): which folder it came from, 0 for ``root``, i for ``also[i - 1]``})."""
+    folder with a tag has its methods renamed METHOD@TAG (:func:`tagged`: the same method
+    under another setting); one without keeps their names (methods run in a separate
+    sweep of the same changes). A suite two folders hold must have been drawn alike in
+    both (:func:`check_same_draws`) and, with ``same_runs`` (a report: the all-iteration
+    means must be comparable), run alike, over the same (change, seed) runs and
+    iterations; a (suite, profile, method) may come from one folder only. Else a
+    :class:`ResultsError` naming both folders. With ``with_sources``: (table,
+    :class:`Merged`)."""
     root = pathlib.Path(root)
     df = load_results(root)
+    folders = [root, *(pathlib.Path(f) for f, _ in also)]
+    seen: dict[str, tuple[dict, pathlib.Path]] = {}
+    manifests = [check_same_draws(seen, root)] if also else [{}]
     source = dict.fromkeys(_cells(df), 0)
-    folders = [root, *(f for f, _ in also)]
-    if not also:
-        return (df, source) if with_sources else df
-    drawn = {name: (d, root) for name, d in suite_draws(root).items()}
-    frames = [df]
+    frames, grids = [df], _grids(df, root)
     for i, (folder, tag) in enumerate(also, 1):
         more = load_results(folder)  # first: its errors name a missing folder
-        check_same_draws(drawn, folder)
+        if folder.resolve() == root.resolve() and not tag:
+            raise ResultsError(f"--also {folder} is the results root itself")
+        manifests.append(check_same_draws(seen, folder, same_runs))
         if tag:
-            more["method"] = more["method"].astype(str) + "@" + tag
+            more["method"] = [tagged(m, tag) for m in more["method"].astype(str)]
         for k in _cells(more):
             if k in source:
                 raise ResultsError(
                     f"{'/'.join(k)} (suite/profile/method) is in both {folders[source[k]]} and "
-                    f"{folder}; pass --also {folder}@TAG to name the second one's methods "
-                    "METHOD@TAG"
+                    f"{folder}; a method may come from one folder only (another setting of "
+                    "it: --also DIR@TAG names its methods METHOD@TAG)"
                 )
             source[k] = i
+        if same_runs:
+            for suite, grid in _grids(more, folder).items():
+                first = grids.setdefault(suite, grid)
+                if first[0] != grid[0]:
+                    raise ResultsError(
+                        f"suite {suite!r} of {folder} holds other runs or iterations than "
+                        f"the one in {first[1]} ({grid[0][2]} against {first[0][2]}); their "
+                        "all-iteration means are not comparable in one table"
+                    )
         frames.append(more)
     df = pd.concat(frames, ignore_index=True)
-    return (df, source) if with_sources else df
+    if not with_sources:
+        return df
+    overrides = {
+        (i, suite): (m[suite]["overrides"] if suite in m else None)
+        for i, m in enumerate(manifests)
+        for suite in {k[0] for k, j in source.items() if j == i}
+    }
+    return df, Merged(folders, source, overrides)
 
 
 def _cells(df: pd.DataFrame) -> list[tuple[str, str, str]]:
     keys = df[["suite", "profile", "method"]].drop_duplicates().astype(str)
     return [tuple(r) for r in keys.itertuples(index=False)]
+
+
+def _grids(df: pd.DataFrame, folder: pathlib.Path) -> dict[str, tuple[tuple, pathlib.Path]]:
+    """suite -> ((its (change, seed) runs, its iterations, a description), folder)."""
+    out = {}
+    for suite, g in df.groupby("suite"):
+        runs = frozenset(zip(g["change"], g["seed"], strict=True))
+        its = frozenset(g["iteration"])
+        n_c, n_s = g["change"].nunique(), g["seed"].nunique()
+        text = f"{n_c} changes x {n_s} seeds, {len(runs)} runs, {len(its)} iterations"
+        out[str(suite)] = ((runs, its, text), folder)
+    return out
 
 
 def load_summaries(root: str | os.PathLike) -> dict[str, dict]:

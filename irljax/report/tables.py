@@ -487,25 +487,47 @@ def header(root, df: pd.DataFrame, summaries: dict[str, dict]) -> str:
     ])  # fmt: skip
 
 
-def sources_lines(folders, sources: dict, read_summaries) -> str:
-    """Where each suite's methods came from, for a report merged from several
-    ``folders`` (``sources``: {(suite, profile, method): index into ``folders``}), with each folder's
-    overrides: a row built from two sweeps must say so, and under which settings each
-    ran."""
-    lines = [
-        "**Merged from** (`--also`; a suite's timings and device above are those of the "
-        "first folder holding it):"
-    ]
-    for i, folder in enumerate(folders):
-        sm = read_summaries(folder)
-        mine = [k for k, f in sources.items() if f == i]
+def sources_lines(merged) -> str:
+    """Where each suite's methods came from, for a report merged from several folders
+    (``merged``: :class:`irljax.report.load.Merged`), with each folder's overrides: a
+    row built from two sweeps must say so, and under which settings each ran."""
+    lines = ["**Merged from** (`--also`):"]
+    for i, folder in enumerate(merged.folders):
+        mine = [k for k, j in merged.source.items() if j == i]
         for suite in sorted({k[0] for k in mine}):
             methods = sorted({m for s, _, m in mine if s == suite})
-            ov = (sm.get(suite) or {}).get("overrides") or {}
-            text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
-                             for k, v in sorted(ov.items())) or "none"  # fmt: skip
+            ov = merged.overrides.get((i, suite))
+            if ov is None:
+                text = "unknown (no manifest.json)"
+            else:
+                text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
+                                 for k, v in sorted(ov.items())) or "none"  # fmt: skip
             lines.append(f"- {suite}: {', '.join(methods)} from `{folder}`; overrides {text}")
     return "\n".join(lines)
+
+
+def merge_summaries(df: pd.DataFrame, per_folder: list[dict], merged) -> dict[str, dict]:
+    """One summary per suite for a merged report (``per_folder``: each folder's
+    :func:`irljax.report.load.load_summaries`, the root first): a suite several folders
+    hold counts the runs and diverged runs of the merged table, adds the folders' wall
+    seconds and lists their devices; its rates and lengths are the first folder's."""
+    out: dict[str, dict] = {}
+    for suite in sorted(set(df["suite"])):
+        held = [sm[suite] for sm in per_folder if suite in sm]
+        if not held:
+            continue
+        sm = dict(held[0])
+        if len(held) > 1:
+            runs = df[df["suite"] == suite].drop_duplicates(["profile", "method", "change", "seed"])
+            sm["runs"] = len(runs)
+            sm["diverged_runs"] = int(runs["diverged_run"].sum())
+            walls = [h.get("wall_seconds_all_sessions", h.get("wall_seconds")) for h in held]
+            sm.pop("wall_seconds_all_sessions", None)
+            sm["wall_seconds"] = sum(walls) if None not in walls else None
+            for k in ("device_kind", "platform"):
+                sm[k] = ", ".join(dict.fromkeys(str(h.get(k, "?")) for h in held))
+        out[suite] = sm
+    return out
 
 
 def overrides_lines(summaries: dict[str, dict]) -> list[str]:
