@@ -252,3 +252,22 @@ def test_a_sequence_of_random_alone_pretrains_nothing_and_matches_the_mixed_run(
     s = json.loads((tmp_path / "a" / "summary.json").read_text())
     assert s["pretrain_iterations"] == 0 and s["pretrain_final_return_mean"] is None
     assert json.loads((tmp_path / "b" / "summary.json").read_text())["pretrain_iterations"] == 2
+
+
+@pytest.mark.slow
+def test_a_stream_of_random_alone_pretrains_nothing_and_matches_the_mixed_run(tmp_path):
+    """The stream form of the test above, under every trigger mode."""
+    from irljax.sequence_run import run_sequence
+
+    kw = dict(changes=1, seeds=1, iterations=3, pretrain_iterations=2, batch_episodes=2)
+    spec = SequenceSpec(kind="stream", n_changes=2)
+    cfg = {"horizon": 8}
+    alone = get_suite("nav-I", methods=("random",), profiles=("corrected",), **kw)
+    mixed = get_suite("nav-I", methods=("random", "pretrained"), profiles=("corrected",), **kw)
+    a = run_sequence(alone, spec, tmp_path / "a", config_overrides=cfg, progress=False)
+    b = run_sequence(mixed, spec, tmp_path / "b", config_overrides=cfg, progress=False)
+    assert not (tmp_path / "a" / "pretrain").exists() and (tmp_path / "b" / "pretrain").exists()
+    rand = b.plan.index["method"] == 0
+    assert rand.sum() == a.plan.index["method"].size == 3  # one run per trigger mode
+    for k in ("avg_return", "alarms", "resets"):
+        np.testing.assert_array_equal(a.gathered[k], b.gathered[k][rand], err_msg=k)
