@@ -67,3 +67,14 @@ def test_paired_difference_removes_the_change_effect():
     assert (m, n) == (pytest.approx(4.0), 3)
     assert se == pytest.approx(1.0 / math.sqrt(3.0))
     assert math.isnan(stats.paired_difference(df, "paper", "nav-I", "a", "zzz")[0])
+
+
+def test_verdict_of_a_difference_that_prints_as_zero_is_a_tie():
+    from irljax.report.compare import verdict
+
+    assert verdict(1.2e-6, 0.0) == "tie"  # the same runs, one file rounded to 1e-4
+    assert verdict(1.2e-6, 4e-7) == "tie"  # ... over several runs
+    assert verdict(0.004, 0.01) == "tie" and verdict(0.04, 0.001) == "holds"
+    assert verdict(0.3, 0.0) == "holds" and verdict(-0.3, 0.0) == "fails"  # one change
+    assert verdict(0.3, 0.1) == "holds" and verdict(0.1, 0.1) == "tie"
+    assert verdict(float("nan"), 0.1) == "-"

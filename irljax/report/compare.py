@@ -35,10 +35,14 @@ CHAIN = (("proposed", "pretrained"), ("pretrained", "random"))
 
 def verdict(mean: float, se: float, sign: float = 1.0) -> str:
     """ "holds" when ``sign * mean`` exceeds ``Z`` s.e., "fails" when it is below -``Z``
-    s.e., "tie" in between (a single change has s.e. 0: the sign decides); "-" for NaN."""
+    s.e., "tie" in between (a single change has s.e. 0: the sign decides), and "tie" where
+    the difference and its s.e. both print as 0.00 (e.g. the same runs read back from
+    files rounded to 1e-4); "-" for NaN."""
     if not np.isfinite(mean):
         return "-"
     m, s = sign * mean, (se if np.isfinite(se) else 0.0)
+    if abs(m) < 5e-3 and s < 5e-3:
+        return "tie"
     return "holds" if m > Z * s else "fails" if m < -Z * s else "tie"
 
 
