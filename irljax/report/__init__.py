@@ -121,9 +121,7 @@ def write_report(
     df, merged = load_merged(root, also, with_sources=True)
     summaries = load_summaries(root)
     if also:
-        summaries = tables.merge_summaries(
-            df, [summaries, *(load_summaries(f) for f, _ in also)], merged
-        )
+        summaries = tables.merge_summaries(df, [summaries, *(load_summaries(f) for f, _ in also)])
     out_dir = pathlib.Path(out) if out is not None else root
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"report output {out_dir} is a file, not a folder")

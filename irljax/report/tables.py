@@ -506,7 +506,7 @@ def sources_lines(merged) -> str:
     return "\n".join(lines)
 
 
-def merge_summaries(df: pd.DataFrame, per_folder: list[dict], merged) -> dict[str, dict]:
+def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]:
     """One summary per suite for a merged report (``per_folder``: each folder's
     :func:`irljax.report.load.load_summaries`, the root first): a suite several folders
     hold counts the runs and diverged runs of the merged table, adds the folders' wall
