@@ -281,7 +281,7 @@ def load_merged(
     seen: dict[str, tuple[dict, pathlib.Path]] = {}
     manifests = [check_same_draws(seen, root)] if also else [{}]
     source = dict.fromkeys(_cells(df), 0)
-    frames, grids = [df], _grids(df, root)
+    frames, grids = [df], (_grids(df, root) if also and same_runs else {})
     for i, (folder, tag) in enumerate(also, 1):
         more = load_results(folder)  # first: its errors name a missing folder
         if folder.resolve() == root.resolve() and not tag:

@@ -497,11 +497,7 @@ def sources_lines(merged) -> str:
         for suite in sorted({k[0] for k in mine}):
             methods = sorted({m for s, _, m in mine if s == suite})
             ov = merged.overrides.get((i, suite))
-            if ov is None:
-                text = "unknown (no manifest.json)"
-            else:
-                text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
-                                 for k, v in sorted(ov.items())) or "none"  # fmt: skip
+            text = "unknown (no manifest.json)" if ov is None else overrides_text(ov) or "none"
             lines.append(f"- {suite}: {', '.join(methods)} from `{folder}`; overrides {text}")
     return "\n".join(lines)
 
@@ -530,6 +526,14 @@ def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]
     return out
 
 
+def overrides_text(ov: dict) -> str:
+    """``--set`` / ``--env-set`` numbers as markdown: "`k=v`, ..." ("" for none)."""
+    return ", ".join(
+        f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
+        for k, v in sorted(ov.items())
+    )
+
+
 def overrides_lines(summaries: dict[str, dict]) -> list[str]:
     """One line per suite run with user overrides (``--set`` / ``--env-set``): its numbers
     are not the profiles' alone, and the tables below must not read as if they were."""
@@ -537,11 +541,9 @@ def overrides_lines(summaries: dict[str, dict]) -> list[str]:
     for suite, sm in sorted(summaries.items()):
         ov = sm.get("overrides") or {}
         if ov:
-            text = ", ".join(f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
-                             for k, v in sorted(ov.items()))  # fmt: skip
             out += [
                 "",
-                f"**Overrides** ({suite}, `--set` / `--env-set`): {text}; these runs are "
+                f"**Overrides** ({suite}, `--set` / `--env-set`): {overrides_text(ov)}; these runs are "
                 "not the profiles' own.",
             ]
     return out
