@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import jax
 import numpy as np
 import pandas as pd
 import pytest
@@ -90,6 +91,37 @@ def test_resume_recomputes_nothing(small_run):
     host = res2.summary["host_seconds"]["adapt"]
     assert host["load"] > 0 and host["write"] == host["fetch"] == 0  # all three resumed
     assert stamp == {p: p.stat().st_mtime_ns for p in (out / "chunks").rglob("*") if p.is_file()}
+
+
+def test_nonfinite_pretraining_is_said_and_recorded(small_run, tmp_path, capsys):
+    # a pretrained policy that is not finite makes every run started from it "diverged":
+    # the sweep warns on stderr (also quiet), the summary says which, the report says why
+    from irljax.report.tables import pretraining_lines
+    from irljax.store import load_tree, save_tree
+
+    suite, out, _ = small_run
+    pre = load_tree(out / "pretrain", "pretrained policies")
+    params = jax.tree.map(np.array, pre["params"])
+    jax.tree.map(lambda x: x.__setitem__(1, np.nan), params)  # change 1's policy
+    curve = np.array(pre["avg_return"])
+    curve[1, 3:] = np.nan
+    bad = tmp_path / "nav-I"
+    save_tree(bad / "pretrain", {"params": params, "avg_return": curve})
+    res = run_suite(suite, bad, chunk_size=4, progress=False, measure_latency=False)
+    err = capsys.readouterr().err
+    assert "1 of 2 pretrained policies of profile modern are not finite (changes 1;" in err
+    assert "at iteration 3)" in err
+    sm = json.loads((bad / "summary.json").read_text())
+    assert sm["pretrain_nonfinite"] == [
+        {"profile": "modern", "change": 1, "first_nonfinite_iteration": 3}
+    ]
+    df = pd.read_csv(bad / "runs.csv").drop_duplicates(["method", "change", "seed"])
+    diverged = set(df[df.diverged_run][["method", "change"]].itertuples(index=False, name=None))
+    assert diverged == {("pretrained", 1), ("proposed", 1)}  # Random starts fresh
+    assert res.summary["diverged_runs"] == 4
+    (line,) = [x for x in pretraining_lines({"nav-I": sm}) if x]
+    assert "1 pretrained policy is not finite (`modern`: 1, first non-finite return at " in line
+    assert pretraining_lines({"nav-I": {**sm, "pretrain_nonfinite": []}}) == []
 
 
 def test_incompatible_folder_is_an_error_and_untouched(small_run, small_suite):

@@ -482,6 +482,7 @@ def header(root, df: pd.DataFrame, summaries: dict[str, dict]) -> str:
         f"Profiles: {profiles} (SPEC section 8; files without a profile column are read "
         "as `modern`).",
         *overrides_lines(summaries),
+        *pretraining_lines(summaries),
         "",
         runs_table(stats.configuration(df), summaries),
     ])  # fmt: skip
@@ -532,6 +533,41 @@ def overrides_text(ov: dict) -> str:
         f"`{k}={v:g}`" if isinstance(v, int | float) else f"`{k}={v}`"
         for k, v in sorted(ov.items())
     )
+
+
+def pretraining_lines(summaries: dict[str, dict]) -> list[str]:
+    """One line per suite whose pretraining diverged (``summary.json``'s
+    ``pretrain_nonfinite``; older summaries: the count alone): its "diverged" runs are
+    the pretrained policies' failure, not the adaptation methods'."""
+    out = []
+    for suite, sm in sorted(summaries.items()):
+        bad = sm.get("pretrain_nonfinite")
+        n = len(bad) if isinstance(bad, list) else int(sm.get("pretrain_nonfinite_policies") or 0)
+        if not n:
+            continue
+        where = ""
+        if isinstance(bad, list):
+            by_prof: dict[str, list[int]] = {}
+            for b in bad:
+                by_prof.setdefault(str(b.get("profile")), []).append(
+                    int(b.get("first_nonfinite_iteration", -1))
+                )
+            where = (
+                " ("
+                + "; ".join(
+                    f"`{p}`: {len(its)}, first non-finite return at iteration "
+                    f"{min(its)}" + (f"-{max(its)}" if max(its) != min(its) else "")
+                    for p, its in by_prof.items()
+                )
+                + ")"
+            )
+        out += [
+            "",
+            f"**Pretraining diverged** ({suite}): {n} pretrained "
+            f"polic{'y is' if n == 1 else 'ies are'} not finite{where}; every run that starts "
+            "from one counts as diverged.",
+        ]
+    return out
 
 
 def overrides_lines(summaries: dict[str, dict]) -> list[str]:
