@@ -11,6 +11,7 @@ import dataclasses
 import math
 import os
 import pathlib
+import sys
 from typing import Any
 
 import jax
@@ -316,6 +317,44 @@ def pretrain_rows(plan: Plan) -> np.ndarray:
     uses = np.array([M.uses_pretrained(v.values) for v in plan.variants], bool)
     idx = plan.index
     return np.unique(idx["pc"][uses[idx["method"]]])
+
+
+def pretrain_nonfinite(suite: Suite, rows, curves) -> list[dict]:
+    """The pretrained policies among ``rows`` (profile-major rows of ``curves``, the
+    pretraining returns [profiles x changes, iterations]) that are not finite: a
+    non-finite return in their last 10 iterations (``pretrain_nonfinite_policies``'s
+    rule). One ``{profile, change, first_nonfinite_iteration}`` each: every run that
+    starts from one counts as diverged."""
+    out = []
+    for row in np.asarray(rows, int):
+        curve = np.asarray(curves[row])
+        if not np.isfinite(curve[-10:]).all():
+            out.append({
+                "profile": suite.profiles[row // suite.changes],
+                "change": int(row % suite.changes),
+                "first_nonfinite_iteration": int(np.argmin(np.isfinite(curve))),
+            })  # fmt: skip
+    return out
+
+
+def warn_pretrain_nonfinite(suite: Suite, rows, curves) -> None:
+    """Say on stderr (also under ``--quiet``; process 0) which pretrained policies of
+    ``rows`` are not finite (:func:`pretrain_nonfinite`), as soon as pretraining ends."""
+    bad = pretrain_nonfinite(suite, rows, curves)
+    if not bad or jax.process_index() != 0:
+        return
+    for prof in dict.fromkeys(b["profile"] for b in bad):
+        mine = [b for b in bad if b["profile"] == prof]
+        its = sorted(b["first_nonfinite_iteration"] for b in mine)
+        span = f"{its[0]}" + (f"-{its[-1]}" if its[-1] != its[0] else "")
+        print(
+            f"[{suite.name}] warning: {len(mine)} of {len(rows)} pretrained policies of "
+            f"profile {prof} are not finite (changes {', '.join(str(b['change']) for b in mine)}; "
+            f"first non-finite return at iteration {span}): every run that starts from them "
+            "counts as diverged",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def pretrain_chunk(plan: Plan) -> int:

@@ -276,6 +276,7 @@ def run_sequence(
         t0 = time.time()
         envs_host = jax.tree.map(np.asarray, envs_ps)
         theta, pre_returns = _pretrain(plan, envs_host, progress)
+        PL.warn_pretrain_nonfinite(plan.suite, _pretrained_rows(plan), pre_returns)
         gathered, computed, seconds = _run(plan, envs_host, theta, progress)
         wall = time.time() - t0
         summary = _summary(plan, gathered, pre_returns, computed, seconds, wall)
@@ -287,6 +288,13 @@ def run_sequence(
             flush=True,
         )
     return SequenceRunResult(plan, gathered, summary, paths)
+
+
+def _pretrained_rows(plan: SeqPlan) -> np.ndarray:
+    """The (profile, sequence) rows pretrained on M_0: all of them, or none where no
+    method uses a pretrained policy (:func:`uses_pretraining`)."""
+    n = len(plan.suite.profiles) * plan.suite.changes if uses_pretraining(plan) else 0
+    return np.arange(n)
 
 
 def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> dict:
@@ -329,6 +337,9 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "compute_seconds_this_session": seconds,
         "runs_computed_this_session": int(computed),
         "env_steps_per_second": steps / seconds if seconds else None,
+        "pretrain_nonfinite": PL.pretrain_nonfinite(
+            plan.suite, _pretrained_rows(plan), pre_returns
+        ),
         "pretrain_final_return_mean": (
             float(np.nanmean(pre_returns[:, -10:])) if uses_pretraining(plan) else None
         ),

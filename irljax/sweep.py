@@ -27,7 +27,6 @@ import dataclasses
 import math
 import os
 import pathlib
-import sys
 import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -52,11 +51,13 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     pretrain_chunk,
     pretrain_keys,
     pretrain_lengths,
+    pretrain_nonfinite,
     pretrain_rows,
     profile_change_params,
     run_index,
     train_config,
     variants,
+    warn_pretrain_nonfinite,
 )
 from irljax.precompile import Compiling, Job, check_workers
 from irljax.sharding import (  # noqa: F401
@@ -519,7 +520,7 @@ def _execute(
         theta_prev, pre_returns, pre_seconds = _pretrain(
             plan, ready.prev, progress, programs.pretrain, host_s["pretrain"]
         )
-        _warn_pretrain_nonfinite(plan, pre_returns)
+        warn_pretrain_nonfinite(plan.suite, pretrain_rows(plan), pre_returns)
         t_pre = time.time()
         gathered, computed, seconds = _adapt(
             plan, ready.new, theta_prev, progress, programs.adapt, host_s["adapt"]
@@ -576,45 +577,6 @@ def profile_lr(plan) -> dict[str, float]:
     }
 
 
-def pretrain_nonfinite(plan, pre_returns) -> list[dict]:
-    """The pretrained policies of ``plan`` that are not finite (a non-finite return in
-    their last 10 iterations, the rule of ``pretrain_nonfinite_policies``): one
-    ``{profile, change, first_nonfinite_iteration}`` each. Every run that starts from
-    one is counted diverged, so the sweep says so as soon as pretraining ends."""
-    out = []
-    changes = plan.suite.changes
-    for row in pretrain_rows(plan):
-        curve = np.asarray(pre_returns[row])
-        if np.isfinite(curve[-10:]).all():
-            continue
-        out.append({
-            "profile": plan.suite.profiles[row // changes],
-            "change": int(row % changes),
-            "first_nonfinite_iteration": int(np.argmin(np.isfinite(curve))),
-        })  # fmt: skip
-    return out
-
-
-def _warn_pretrain_nonfinite(plan, pre_returns) -> None:
-    """A clear line on stderr (also with ``--quiet``) where pretraining diverged."""
-    bad = pretrain_nonfinite(plan, pre_returns)
-    if not bad or jax.process_index() != 0:
-        return
-    n = len(pretrain_rows(plan))
-    for prof in dict.fromkeys(b["profile"] for b in bad):
-        mine = [b for b in bad if b["profile"] == prof]
-        its = sorted(b["first_nonfinite_iteration"] for b in mine)
-        print(
-            f"[{plan.suite.name}] warning: {len(mine)} of {n} pretrained policies of profile "
-            f"{prof} are not finite (changes {', '.join(str(b['change']) for b in mine)}; "
-            f"first non-finite return at iteration {its[0]}"
-            + (f"-{its[-1]}" if its[-1] != its[0] else "")
-            + "): every run that starts from them counts as diverged",
-            file=sys.stderr,
-            flush=True,
-        )
-
-
 def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall) -> dict:
     cfg = plan.cfg
     horizon = cfg.horizon or make_env(cfg.env).horizon
@@ -644,7 +606,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "env_steps_per_second": (steps / seconds) if seconds else None,
         "diverged_runs": int(diverged.sum()),
         "pretrain_nonfinite_policies": int((~pre_ok).sum()),
-        "pretrain_nonfinite": pretrain_nonfinite(plan, pre_returns),
+        "pretrain_nonfinite": pretrain_nonfinite(plan.suite, used, pre_returns),
         "pretrain_final_return_mean": float(final[pre_ok].mean()) if pre_ok.any() else None,
         "pretrain_final_return_by_profile": {
             p: float(np.nanmean(last))

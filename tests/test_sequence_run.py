@@ -67,6 +67,25 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys):
     assert f.read_text() == "keep me"
 
 
+def test_nonfinite_pretraining_is_said_recorded_and_in_the_header(tmp_path, capsys):
+    # a step of 1e30 blows the pretrained policy up at once: the sequence says so (also
+    # --quiet), records which, and its report header says why its runs are non-finite
+    import json
+
+    out = tmp_path / "seq"
+    tiny = [a if a != "random,pretrained,proposed" else "pretrained" for a in TINY]
+    assert main(["sequence", "nav-I", "--out", str(out), *tiny, "--set", "lr=1e30"]) == 0
+    err = capsys.readouterr().err
+    assert "1 of 1 pretrained policies of profile corrected are not finite (changes 0;" in err
+    summary = json.loads((out / "summary.json").read_text())
+    (bad,) = summary["pretrain_nonfinite"]
+    assert bad["profile"] == "corrected" and bad["change"] == 0
+    assert 0 <= bad["first_nonfinite_iteration"] < 2 and summary["diverged_runs"] == 2
+    assert "(1 pretrained policy not finite, first non-finite return at iteration" in (
+        (out / "tables.md").read_text()
+    )
+
+
 def test_measures_match_their_definitions(tmp_path):
     suite = get_suite(
         "nav-I",

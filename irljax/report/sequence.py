@@ -66,10 +66,20 @@ def _header(summary: dict) -> str:
             else "no pretraining (no method uses it)"
         )
     )
+    bad = summary.get("pretrain_nonfinite") or []
+    its = sorted(int(b["first_nonfinite_iteration"]) for b in bad)
+    pre = (
+        f" ({len(bad)} pretrained polic{'y' if len(bad) == 1 else 'ies'} not finite, first "
+        f"non-finite return at iteration {its[0]}"
+        + (f"-{its[-1]}" if its[-1] != its[0] else "")
+        + ": every run that starts from one is among them)"
+        if bad
+        else ""
+    )
     return (
         f"{what}; {summary['runs']} runs on {summary['devices']} x {dev}, "
         f"wall {summary.get('wall_seconds_all_sessions') or summary['wall_seconds']:.0f} s, "
-        f"{summary.get('diverged_runs', 0)} run(s) with a non-finite value"
+        f"{summary.get('diverged_runs', 0)} run(s) with a non-finite value{pre}"
     )
 
 
@@ -193,8 +203,9 @@ def figure(folder: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
             ax = axes[i][j]
             sub = curves[(curves.profile == p) & (curves.trigger == t)]
             T = int(sub.iteration.max()) + 1 if len(sub) else 0
-            lo = np.nanmin(sub.avg_return) if len(sub) else 0.0
-            hi = np.nanmax(sub.avg_return) if len(sub) else 1.0
+            fin = sub.avg_return[np.isfinite(sub.avg_return)]  # all NaN where all diverged
+            lo = float(fin.min()) if len(fin) else 0.0
+            hi = float(fin.max()) if len(fin) else 1.0
             for cp in range(per if summary["kind"] == "stream" else 0, T, per):
                 ax.axvline(cp, color="0.8", lw=0.5, zorder=0)
             for k, (m, g) in enumerate(sub.groupby("method", sort=False)):
