@@ -337,10 +337,10 @@ def pretrain_nonfinite(suite: Suite, rows, curves) -> list[dict]:
     return out
 
 
-def warn_pretrain_nonfinite(suite: Suite, rows, curves) -> None:
-    """Say on stderr (also under ``--quiet``; process 0) which pretrained policies of
-    ``rows`` are not finite (:func:`pretrain_nonfinite`), as soon as pretraining ends."""
-    bad = pretrain_nonfinite(suite, rows, curves)
+def warn_pretrain_nonfinite(suite: Suite, bad: list[dict], n_rows: int) -> None:
+    """Say on stderr (also under ``--quiet``; process 0) which of the ``n_rows``
+    pretrained policies are not finite (``bad``: :func:`pretrain_nonfinite`'s list), as
+    soon as pretraining ends."""
     if not bad or jax.process_index() != 0:
         return
     for prof in dict.fromkeys(b["profile"] for b in bad):
@@ -348,7 +348,7 @@ def warn_pretrain_nonfinite(suite: Suite, rows, curves) -> None:
         its = sorted(b["first_nonfinite_iteration"] for b in mine)
         span = f"{its[0]}" + (f"-{its[-1]}" if its[-1] != its[0] else "")
         print(
-            f"[{suite.name}] warning: {len(mine)} of {len(rows)} pretrained policies of "
+            f"[{suite.name}] warning: {len(mine)} of {n_rows} pretrained policies of "
             f"profile {prof} are not finite (changes {', '.join(str(b['change']) for b in mine)}; "
             f"first non-finite return at iteration {span}): every run that starts from them "
             "counts as diverged",

@@ -276,10 +276,13 @@ def run_sequence(
         t0 = time.time()
         envs_host = jax.tree.map(np.asarray, envs_ps)
         theta, pre_returns = _pretrain(plan, envs_host, progress)
-        PL.warn_pretrain_nonfinite(plan.suite, _pretrained_rows(plan), pre_returns)
+        rows = _pretrained_rows(plan)
+        pre_bad = PL.pretrain_nonfinite(plan.suite, rows, pre_returns)
+        PL.warn_pretrain_nonfinite(plan.suite, pre_bad, len(rows))
         gathered, computed, seconds = _run(plan, envs_host, theta, progress)
         wall = time.time() - t0
         summary = _summary(plan, gathered, pre_returns, computed, seconds, wall)
+        summary["pretrain_nonfinite"] = pre_bad
         paths = write_outputs(plan, gathered, summary)
     if progress:
         print(
@@ -337,9 +340,6 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "compute_seconds_this_session": seconds,
         "runs_computed_this_session": int(computed),
         "env_steps_per_second": steps / seconds if seconds else None,
-        "pretrain_nonfinite": PL.pretrain_nonfinite(
-            plan.suite, _pretrained_rows(plan), pre_returns
-        ),
         "pretrain_final_return_mean": (
             float(np.nanmean(pre_returns[:, -10:])) if uses_pretraining(plan) else None
         ),

@@ -520,7 +520,9 @@ def _execute(
         theta_prev, pre_returns, pre_seconds = _pretrain(
             plan, ready.prev, progress, programs.pretrain, host_s["pretrain"]
         )
-        warn_pretrain_nonfinite(plan.suite, pretrain_rows(plan), pre_returns)
+        used = pretrain_rows(plan)
+        pre_bad = pretrain_nonfinite(plan.suite, used, pre_returns)
+        warn_pretrain_nonfinite(plan.suite, pre_bad, len(used))
         t_pre = time.time()
         gathered, computed, seconds = _adapt(
             plan, ready.new, theta_prev, progress, programs.adapt, host_s["adapt"]
@@ -529,6 +531,7 @@ def _execute(
         summary = _summarise(
             plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
         )
+        summary["pretrain_nonfinite"] = pre_bad
         summary["compile_seconds_ahead"] = compile_seconds  # the sweep's, every suite
         host_s["pretrain"]["phase"] = t_pre - t_start
         host_s["adapt"]["phase"] = t_adapt - t_pre
@@ -606,7 +609,6 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "env_steps_per_second": (steps / seconds) if seconds else None,
         "diverged_runs": int(diverged.sum()),
         "pretrain_nonfinite_policies": int((~pre_ok).sum()),
-        "pretrain_nonfinite": pretrain_nonfinite(plan.suite, used, pre_returns),
         "pretrain_final_return_mean": float(final[pre_ok].mean()) if pre_ok.any() else None,
         "pretrain_final_return_by_profile": {
             p: float(np.nanmean(last))
