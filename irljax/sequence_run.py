@@ -25,7 +25,6 @@ are importable from here.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import pathlib
 import time
@@ -67,6 +66,7 @@ from irljax.sharding import (
 from irljax.store import (
     CheckpointError,
     _lock,
+    add_session,
     check_or_write_manifest,
     exists,
     load_tree,
@@ -306,16 +306,7 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
     iters = int(np.prod(_field_shapes(plan)["avg_return"]))
     steps = computed * iters * cfg.batch_episodes * horizon
     dev = plan.mesh.devices.flat[0]
-    path = plan.out / "summary.json"
-    sessions = []
-    if path.exists():
-        try:
-            sessions = json.loads(path.read_text()).get("sessions", [])
-        except json.JSONDecodeError:
-            sessions = []
-    if computed:
-        sessions.append({"wall_seconds": wall, "compute_seconds": seconds, "runs": int(computed)})
-    return {
+    summary = {
         "suite": plan.suite.name,
         "env": plan.suite.env,
         "kind": plan.spec.kind,
@@ -346,9 +337,8 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "diverged_runs": int(
             (~gathered["finite"].reshape(len(gathered["finite"]), -1).all(1)).sum()
         ),
-        "sessions": sessions,
-        "wall_seconds_all_sessions": sum(s["wall_seconds"] for s in sessions),
     }
+    return add_session(summary, plan.out / "summary.json", wall, seconds, int(computed), 0.0)
 
 
 __all__ = [

@@ -3,7 +3,7 @@ folder must match, the folder lock and the tidy output (runs.csv / runs.parquet)
 
 Folder layout of one suite::
 
-    <out>/manifest.json       suite, config, code version, chunk size
+    <out>/manifest.json       suite, config, code version, package versions, chunk size
     <out>/pretrain/           orbax: pretrained policies + pretraining curves
     <out>/chunks/chunk_00000/ orbax: per-run results of one chunk
     <out>/runs.csv            tidy per-iteration results (pandas; runs.parquet beside it)
@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import pathlib
+import sys
 import threading
 
 import jax
@@ -52,6 +53,53 @@ def code_version() -> str:
                 h.update(rel.encode())
                 h.update(f.read_bytes())
     return f"{irljax.__version__}+{h.hexdigest()[:12]}"
+
+
+# The distributions whose versions shape a run's floats (MuJoCo's model compiler and
+# MJX's physics, JAX's kernels, the optimisers), recorded in every manifest and session.
+SOFTWARE = (
+    "jax",
+    "jaxlib",
+    "numpy",
+    "flax",
+    "optax",
+    "chex",
+    "mujoco",
+    "mujoco-mjx",
+    "brax",
+    "orbax-checkpoint",
+)
+
+
+def software_versions() -> dict[str, str]:
+    """``{"python": ..., distribution: version}`` for :data:`SOFTWARE` (read from the
+    installed metadata, importing none of them; "absent" for one not installed). Two
+    results folders computed with different MuJoCo or JAX versions can differ in float
+    rounding, and 500 pretraining iterations can carry that into another policy
+    (RESULTS 3), so the versions travel with the numbers."""
+    import importlib.metadata as md
+    import platform
+
+    out = {"python": platform.python_version()}
+    for name in SOFTWARE:
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
+def software_differences(old: dict | None, new: dict) -> list[str]:
+    """``["mujoco 4.1.0 -> 4.2.0", ...]``: the packages whose versions differ between a
+    folder's record ``old`` (none for a folder written before versions were recorded)
+    and ``new``."""
+    if not old:
+        return []
+    return [
+        f"{k} {old.get(k, '?')} -> {new.get(k, '?')}"
+        for k in sorted(set(old) | set(new))
+        if old.get(k) != new.get(k)
+    ]
 
 
 _NOT_HASHED = (
@@ -144,6 +192,7 @@ def manifest_for(suite, config, method_overrides, chunk_size, env_overrides=None
     return {
         "format": FORMAT_VERSION,
         "code_version": code_version(),
+        "software": software_versions(),
         "suite": dataclasses.asdict(suite),
         "config": dataclasses.asdict(config),
         "method_overrides": method_overrides or {},
@@ -191,6 +240,15 @@ def check_or_write_manifest(out: pathlib.Path, manifest: dict) -> dict:
             raise CheckpointError(
                 f"{out} holds results of a different run ({detail}). Nothing was changed; "
                 "choose another --out folder (or move this one away) to start fresh."
+            )
+        moved = software_differences(old.get("software"), manifest.get("software", {}))
+        if moved and jax.process_index() == 0:
+            print(
+                f"warning: {out} was written with other package versions ({', '.join(moved)}); "
+                "the runs this session computes may differ from those already there in float "
+                "rounding (each session's versions are in summary.json)",
+                file=sys.stderr,
+                flush=True,
             )
         return old
     out.mkdir(parents=True, exist_ok=True)
@@ -416,7 +474,14 @@ def add_session(summary: dict, path: pathlib.Path, wall, seconds, runs: int, pre
         except json.JSONDecodeError:
             sessions = []
     if runs or pre_seconds:
-        sessions.append({"wall_seconds": wall, "compute_seconds": seconds, "runs": runs})
+        sessions.append(
+            {
+                "wall_seconds": wall,
+                "compute_seconds": seconds,
+                "runs": runs,
+                "software": software_versions(),
+            }
+        )
     summary["sessions"] = sessions
     summary["wall_seconds_all_sessions"] = sum(x["wall_seconds"] for x in sessions)
     summary["compute_seconds_all_sessions"] = sum(x["compute_seconds"] for x in sessions)

@@ -321,3 +321,28 @@ def test_user_overrides_are_stated_in_the_report(tmp_path):
     head = text.split("## ")[0]
     assert "**Overrides** (reacher-III" in head and "`max_grad_norm=20`" in head
     assert "`env.ctrl_cost=0.5`" in head and "(reacher-II," not in head
+
+
+def test_software_versions_are_stated_and_a_difference_is_flagged(tmp_path):
+    """Sessions computed under other MuJoCo / JAX versions may differ in float rounding
+    (RESULTS 3, session 20): the report header names the versions, and flags a mix."""
+    from irljax.report.tables import software_lines
+
+    a = {"python": "3.11.9", "jax": "0.10.2", "mujoco": "4.2.0", "brax": "absent"}
+    b = {**a, "mujoco": "4.1.0"}
+    assert software_lines({"s": {}}) == []  # summaries from before versions were kept
+    one = {"sessions": [{"software": a}, {"software": a}]}
+    assert software_lines({"s": one, "t": one}) == [
+        "Software: python 3.11.9, jax 0.10.2, mujoco 4.2.0."
+    ]
+    (line,) = software_lines({"s": one, "t": {"sessions": [{"software": a}, {"software": b}]}})
+    assert line.startswith("**Software differs between sessions**")
+    assert "mujoco 4.2.0 (s, t)" in line and "mujoco 4.1.0 (t)" in line
+    # and the report's header carries it
+    scores = {(m, c, 0): v for m, v in {"random": -70, "pretrained": -20}.items() for c in range(3)}
+    d = tmp_path / "res" / "reacher-I"
+    d.mkdir(parents=True)
+    make_runs("reacher-I", scores).to_csv(d / "runs.csv", index=False)
+    (d / "summary.json").write_text(json.dumps({"suite": "reacher-I", **one}))
+    text = report.write_report(tmp_path / "res", tmp_path / "out")["tables"].read_text()
+    assert "Software: python 3.11.9, jax 0.10.2, mujoco 4.2.0." in text.split("## ")[0]

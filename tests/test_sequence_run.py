@@ -81,9 +81,15 @@ def test_nonfinite_pretraining_is_said_recorded_and_in_the_header(tmp_path, caps
     (bad,) = summary["pretrain_nonfinite"]
     assert bad["profile"] == "corrected" and bad["change"] == 0
     assert 0 <= bad["first_nonfinite_iteration"] < 2 and summary["diverged_runs"] == 2
-    assert "(1 pretrained policy not finite, first non-finite return at iteration" in (
-        (out / "tables.md").read_text()
-    )
+    text = (out / "tables.md").read_text()
+    assert "(1 pretrained policy not finite, first non-finite return at iteration" in text
+    # the session's package versions are recorded (add_session) and stated in the report
+    from irljax.report.tables import software_text
+    from irljax.store import software_versions
+
+    (session,) = summary["sessions"]
+    assert session["software"] == software_versions() and session["runs"] == 2
+    assert f"Software: {software_text(software_versions())}." in text
 
 
 def test_measures_match_their_definitions(tmp_path):

@@ -89,6 +89,35 @@ def test_manifest_for_records_everything_a_resume_must_match():
     assert m["method_overrides"] == {"lr": 0.1} and m["env_overrides"] == {"goal_test": 1.0}
 
 
+def test_software_versions_and_a_resume_under_other_versions_warns(tmp_path, capsys):
+    import dataclasses
+    import platform
+
+    import jax
+
+    sw = S.software_versions()
+    assert set(sw) == {"python", *S.SOFTWARE}
+    assert sw["python"] == platform.python_version() and sw["jax"] == jax.__version__
+    assert sw["numpy"] == np.__version__
+    cfg = dataclasses.make_dataclass("Cfg", [("iterations", int, 1)])()
+    assert S.manifest_for(cfg, cfg, None, 1)["software"] == sw
+    out = tmp_path / "run"
+    S.check_or_write_manifest(out, _manifest(software=sw))
+    S.check_or_write_manifest(out, _manifest(software=sw))  # the same versions: silent
+    assert capsys.readouterr().err == ""
+    # other versions resume (a folder may move between machines), but say which moved
+    old = S.check_or_write_manifest(out, _manifest(software={**sw, "mujoco": "0.0.1"}))
+    assert old["software"] == sw  # the folder's record is kept
+    err = capsys.readouterr().err
+    assert f"mujoco {sw['mujoco']} -> 0.0.1" in err and "jax " not in err
+    # a folder written before versions were recorded: nothing to compare
+    legacy = tmp_path / "legacy"
+    S.check_or_write_manifest(legacy, _manifest())
+    S.check_or_write_manifest(legacy, _manifest(software=sw))
+    assert capsys.readouterr().err == ""
+    assert S.software_differences({"a": "1"}, {"a": "1", "b": "2"}) == ["b ? -> 2"]
+
+
 def test_code_version_is_the_package_version_and_a_source_hash():
     import irljax
 

@@ -52,6 +52,13 @@ def test_outputs_and_tidy_results(small_run):
     assert len(df) == 12 * 6 and set(df.method) == set(SMALL["methods"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 12 and summary["diverged_runs"] == 0
+    # the package versions travel with the numbers: the manifest's and each session's
+    from irljax.store import software_versions
+
+    sw = software_versions()
+    assert sw["jax"] == jax.__version__
+    assert json.loads((out / "manifest.json").read_text())["software"] == sw
+    assert [x["software"] for x in summary["sessions"]] == [sw]
     host = summary["host_seconds"]  # where the host's time went, per phase
     assert host["adapt"]["write"] > 0 and host["pretrain"]["write"] > 0  # 3 chunks, 1 tree
     assert host["adapt"]["load"] == 0  # nothing resumed

@@ -84,6 +84,8 @@ def _header(summary: dict) -> str:
 
 
 def sequence_table(folder: pathlib.Path) -> str:
+    from irljax.report.tables import software_lines
+
     summary = json.loads((folder / "summary.json").read_text())
     df = _read(folder, "changes.csv")
     per_run = (
@@ -109,6 +111,7 @@ def sequence_table(folder: pathlib.Path) -> str:
         f"### {summary['suite']}: a sequence of {summary['n_changes']} changes",
         "",
         _header(summary) + ".",
+        *software_lines({summary["suite"]: summary}),
         "Per change: average return over its iterations, jumpstart (first iteration minus "
         "the reference's), iterations to the threshold "
         f"({thr}; censored at J + 1) and the fraction of changes that reached it; over the "
@@ -137,6 +140,8 @@ def sequence_table(folder: pathlib.Path) -> str:
 
 
 def stream_table(folder: pathlib.Path) -> str:
+    from irljax.report.tables import software_lines
+
     summary = json.loads((folder / "summary.json").read_text())
     runs = _read(folder, "runs.csv")
     triggers = list(dict.fromkeys(runs["trigger"]))
@@ -147,6 +152,7 @@ def stream_table(folder: pathlib.Path) -> str:
         f"({mode} every {summary['iterations_per_change']} iterations)",
         "",
         _header(summary) + f". Page-Hinkley on on-policy batch returns: {ph}.",
+        *software_lines({summary["suite"]: summary}),
         "Average return over the stream after the first change, per trigger mode; the "
         "detector runs in every mode (in `blind` its alarms change nothing, in `detect` "
         "each alarm starts a new adaptation, in `announced` the learner is told at the true "

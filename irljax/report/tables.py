@@ -479,6 +479,7 @@ def header(root, df: pd.DataFrame, summaries: dict[str, dict]) -> str:
         "",
         f"Generated {now} from `{pathlib.Path(root).resolve()}` by irljax {version}.",
         f"Device: {', '.join(devices) if devices else 'unknown (no summary.json)'}.",
+        *software_lines(summaries),
         f"Profiles: {profiles} (SPEC section 8; files without a profile column are read "
         "as `modern`).",
         *overrides_lines(summaries),
@@ -523,6 +524,7 @@ def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]
             sm["wall_seconds"] = sum(walls) if None not in walls else None
             for k in ("device_kind", "platform"):
                 sm[k] = ", ".join(dict.fromkeys(str(h.get(k, "?")) for h in held))
+            sm["sessions"] = [x for h in held for x in h.get("sessions", [])]
         out[suite] = sm
     return out
 
@@ -568,6 +570,31 @@ def pretraining_lines(summaries: dict[str, dict]) -> list[str]:
             "from one counts as diverged.",
         ]
     return out
+
+
+def software_text(sw: dict) -> str:
+    """``{"python": "3.11.9", "jax": "0.10.2", ...}`` as "python 3.11.9, jax 0.10.2, ..."
+    (packages not installed left out)."""
+    return ", ".join(f"{k} {v}" for k, v in sw.items() if v != "absent")
+
+
+def software_lines(summaries: dict[str, dict]) -> list[str]:
+    """The package versions the runs were computed with (each session's in
+    ``summary.json``; summaries written before they were recorded have none): one line
+    when every session ran the same, else one per set of versions with the suites that
+    ran under it, since float rounding can differ between them (RESULTS 3)."""
+    seen: dict[str, set[str]] = {}
+    for suite, sm in summaries.items():
+        for sess in sm.get("sessions") or []:
+            if sess.get("software"):
+                seen.setdefault(software_text(sess["software"]), set()).add(suite)
+    if len(seen) <= 1:
+        return [f"Software: {t}." for t in seen]
+    return [
+        "**Software differs between sessions** (float rounding may differ): "
+        + "; ".join(f"{t} ({', '.join(sorted(suites))})" for t, suites in seen.items())
+        + "."
+    ]
 
 
 def overrides_lines(summaries: dict[str, dict]) -> list[str]:
