@@ -72,11 +72,14 @@ SOFTWARE = (
 
 
 def software_versions() -> dict[str, str]:
-    """``{"python": ..., distribution: version}`` for :data:`SOFTWARE` (read from the
-    installed metadata, importing none of them; "absent" for one not installed). Two
-    results folders computed with different MuJoCo or JAX versions can differ in float
-    rounding, and 500 pretraining iterations can carry that into another policy
-    (RESULTS 3), so the versions travel with the numbers."""
+    """``{"python": ..., distribution: version, ..., "cpu": ...}`` for :data:`SOFTWARE`
+    (read from the installed metadata, importing none of them; "absent" for one not
+    installed), the CPU (:func:`host_cpu`) and ``XLA_FLAGS`` where set. Two results
+    folders computed under other MuJoCo / JAX versions or on another CPU can differ in
+    float rounding (XLA:CPU compiles for the host's instruction set: on Reacher I,
+    AVX-512 against AVX2 moves a pretrained policy's return by 3, RESULTS 3), and 500
+    pretraining iterations can carry that into another policy, so these travel with the
+    numbers."""
     import importlib.metadata as md
     import platform
 
@@ -86,7 +89,32 @@ def software_versions() -> dict[str, str]:
             out[name] = md.version(name)
         except md.PackageNotFoundError:
             out[name] = "absent"
+    out["cpu"] = host_cpu()
+    if os.environ.get("XLA_FLAGS"):
+        out["XLA_FLAGS"] = os.environ["XLA_FLAGS"]
     return out
+
+
+def host_cpu() -> str:
+    """ "<model> (<machine>, <widest vector extension>)", e.g. "Intel(R) Xeon(R)
+    Processor (x86_64, avx512f)": what XLA:CPU compiles for (/proc/cpuinfo where there
+    is one)."""
+    import platform
+
+    model, flags = platform.processor() or "unknown", set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name":
+                    model = value.strip()
+                elif key.strip() == "flags":
+                    flags = set(value.split())
+                    break
+    except OSError:
+        pass
+    isa = next((x for x in ("avx512f", "avx2", "avx", "sse4_2") if x in flags), None)
+    return f"{model} ({platform.machine()}{', ' + isa if isa else ''})"
 
 
 def software_differences(old: dict | None, new: dict) -> list[str]:

@@ -89,14 +89,15 @@ def test_manifest_for_records_everything_a_resume_must_match():
     assert m["method_overrides"] == {"lr": 0.1} and m["env_overrides"] == {"goal_test": 1.0}
 
 
-def test_software_versions_and_a_resume_under_other_versions_warns(tmp_path, capsys):
+def test_software_versions_and_a_resume_under_other_versions_warns(tmp_path, capsys, monkeypatch):
     import dataclasses
     import platform
 
     import jax
 
     sw = S.software_versions()
-    assert set(sw) == {"python", *S.SOFTWARE}
+    assert set(sw) >= {"python", "cpu", *S.SOFTWARE}
+    assert f"({platform.machine()}" in sw["cpu"] and sw["cpu"] == S.host_cpu()
     assert sw["python"] == platform.python_version() and sw["jax"] == jax.__version__
     assert sw["numpy"] == np.__version__
     cfg = dataclasses.make_dataclass("Cfg", [("iterations", int, 1)])()
@@ -116,6 +117,11 @@ def test_software_versions_and_a_resume_under_other_versions_warns(tmp_path, cap
     S.check_or_write_manifest(legacy, _manifest(software=sw))
     assert capsys.readouterr().err == ""
     assert S.software_differences({"a": "1"}, {"a": "1", "b": "2"}) == ["b ? -> 2"]
+    # XLA flags change the compiled kernels (e.g. --xla_cpu_max_isa): recorded when set
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_max_isa=AVX2")
+    assert S.software_versions() == {**sw, "XLA_FLAGS": "--xla_cpu_max_isa=AVX2"}
+    monkeypatch.delenv("XLA_FLAGS")
+    assert "XLA_FLAGS" not in S.software_versions()
 
 
 def test_code_version_is_the_package_version_and_a_source_hash():
