@@ -328,7 +328,9 @@ def test_write_json_atomic(tmp_path):
 def test_add_session_accumulates_over_resumes(tmp_path):
     path = tmp_path / "summary.json"
     s = S.add_session({}, path, 10.0, 4.0, 8, 2.0)
-    assert s["sessions"] == [{"wall_seconds": 10.0, "compute_seconds": 4.0, "runs": 8}]
+    assert s["sessions"] == [
+        {"wall_seconds": 10.0, "compute_seconds": 4.0, "runs": 8, "software": S.software_versions()}
+    ]
     S.write_json(path, s)
     s = S.add_session({}, path, 3.0, 1.0, 2, 0.0)
     assert len(s["sessions"]) == 2
@@ -342,7 +344,7 @@ def test_add_session_accumulates_over_resumes(tmp_path):
     path.write_text("{")
     s = S.add_session({"x": 1}, path, 1.0, 0.5, 1, 0.0)
     assert s["x"] == 1 and s["sessions"] == [
-        {"wall_seconds": 1.0, "compute_seconds": 0.5, "runs": 1}
+        {"wall_seconds": 1.0, "compute_seconds": 0.5, "runs": 1, "software": S.software_versions()}
     ]
 
 
@@ -418,7 +420,9 @@ def test_add_session_to_a_summary_without_sessions(tmp_path):
     path = tmp_path / "summary.json"
     S.write_json(path, {"suite": "nav-I"})  # written before sessions were recorded
     s = S.add_session({}, path, 2.0, 1.0, 3, 0.0)
-    assert s["sessions"] == [{"wall_seconds": 2.0, "compute_seconds": 1.0, "runs": 3}]
+    assert s["sessions"] == [
+        {"wall_seconds": 2.0, "compute_seconds": 1.0, "runs": 3, "software": S.software_versions()}
+    ]
 
 
 def test_load_tree_refuses_a_tree_that_is_not_a_dict(tmp_path):
