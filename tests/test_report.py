@@ -338,6 +338,11 @@ def test_software_versions_are_stated_and_a_difference_is_flagged(tmp_path):
     (line,) = software_lines({"s": one, "t": {"sessions": [{"software": a}, {"software": b}]}})
     assert line.startswith("**Software differs between sessions**")
     assert "mujoco 4.2.0 (s, t)" in line and "mujoco 4.1.0 (t)" in line
+    # a merged folder whose sessions recorded nothing is counted, not passed over
+    (line,) = software_lines({"s": one, "u": {"sessions": [{"wall_seconds": 1.0}]}})
+    assert (
+        line == "Software: python 3.11.9, jax 0.10.2, mujoco 4.2.0 (1 session of u recorded none)."
+    )
     # and the report's header carries it
     scores = {(m, c, 0): v for m, v in {"random": -70, "pretrained": -20}.items() for c in range(3)}
     d = tmp_path / "res" / "reacher-I"

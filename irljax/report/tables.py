@@ -579,21 +579,35 @@ def software_text(sw: dict) -> str:
 
 
 def software_lines(summaries: dict[str, dict]) -> list[str]:
-    """The package versions the runs were computed with (each session's in
-    ``summary.json``; summaries written before they were recorded have none): one line
-    when every session ran the same, else one per set of versions with the suites that
-    ran under it, since float rounding can differ between them (RESULTS 3)."""
+    """The package versions and CPU the runs were computed with (each session's in
+    ``summary.json``; sessions from before they were recorded have none): one line when
+    every recorded session ran the same, else one listing each set with the suites that
+    ran under it, since float rounding can differ between them (RESULTS 3); either says
+    how many sessions recorded nothing (e.g. a folder merged by ``--also``)."""
     seen: dict[str, set[str]] = {}
-    for suite, sm in summaries.items():
+    unknown: set[str] = set()
+    n_unknown = 0
+    for suite, sm in sorted(summaries.items()):
         for sess in sm.get("sessions") or []:
             if sess.get("software"):
                 seen.setdefault(software_text(sess["software"]), set()).add(suite)
-    if len(seen) <= 1:
-        return [f"Software: {t}." for t in seen]
+            else:
+                n_unknown += 1
+                unknown.add(suite)
+    if not seen:
+        return []
+    rest = (
+        f" ({n_unknown} session{'s' if n_unknown > 1 else ''} of {', '.join(sorted(unknown))} "
+        "recorded none)"
+        if n_unknown
+        else ""
+    )
+    if len(seen) == 1:
+        return [f"Software: {next(iter(seen))}{rest}."]
     return [
         "**Software differs between sessions** (float rounding may differ): "
         + "; ".join(f"{t} ({', '.join(sorted(suites))})" for t, suites in seen.items())
-        + "."
+        + f"{rest}."
     ]
 
 
