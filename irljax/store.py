@@ -96,9 +96,9 @@ def software_versions() -> dict[str, str]:
 
 
 def host_cpu() -> str:
-    """ "<model> (<machine>, <widest vector extension>)", e.g. "Intel(R) Xeon(R)
-    Processor (x86_64, avx512f)": what XLA:CPU compiles for (/proc/cpuinfo where there
-    is one)."""
+    """The CPU XLA:CPU compiles for, as "model (machine, widest vector extension)",
+    e.g. "Intel(R) Xeon(R) Processor (x86_64, avx512f)" (from /proc/cpuinfo where
+    there is one)."""
     import platform
 
     model, flags = platform.processor() or "unknown", set()
@@ -272,7 +272,8 @@ def check_or_write_manifest(out: pathlib.Path, manifest: dict) -> dict:
         moved = software_differences(old.get("software"), manifest.get("software", {}))
         if moved and jax.process_index() == 0:
             print(
-                f"warning: {out} was written with other package versions ({', '.join(moved)}); "
+                f"warning: {out} was written with other package versions or on another CPU "
+                f"({', '.join(moved)}); "
                 "the runs this session computes may differ from those already there in float "
                 "rounding (each session's versions are in summary.json)",
                 file=sys.stderr,
