@@ -351,3 +351,20 @@ def test_software_versions_are_stated_and_a_difference_is_flagged(tmp_path):
     (d / "summary.json").write_text(json.dumps({"suite": "reacher-I", **one}))
     text = report.write_report(tmp_path / "res", tmp_path / "out")["tables"].read_text()
     assert "Software: python 3.11.9, jax 0.10.2, mujoco 4.2.0." in text.split("## ")[0]
+
+
+def test_merged_summary_takes_the_pretraining_length_of_a_folder_that_pretrained():
+    """A root of Random alone pretrains nothing; the Pretrained rows merged from another
+    folder were pretrained 500 iterations, which the runs table must say (session 20)."""
+    from irljax.report.tables import merge_summaries, pretrain_text
+
+    df = pd.DataFrame({"suite": "s", "profile": "paper", "method": ["random", "pretrained"],
+                       "change": 0, "seed": 0, "diverged_run": False})  # fmt: skip
+    root = {"s": {"pretrain_iterations": {}, "sessions": [{"software": {"jax": "1"}}]}}
+    other = {"s": {"pretrain_iterations": {"paper": 500}, "sessions": [{"wall_seconds": 1}]}}
+    out = merge_summaries(df, [root, other])["s"]
+    assert out["pretrain_iterations"] == {"paper": 500} and pretrain_text(out) == "500"
+    assert out["sessions"] == [{"software": {"jax": "1"}}, {"wall_seconds": 1}]
+    # the root's own length wins where it pretrained
+    root["s"]["pretrain_iterations"] = {"paper": 200}
+    assert merge_summaries(df, [root, other])["s"]["pretrain_iterations"] == {"paper": 200}

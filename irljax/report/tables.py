@@ -508,7 +508,8 @@ def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]
     """One summary per suite for a merged report (``per_folder``: each folder's
     :func:`irljax.report.load.load_summaries`, the root first): a suite several folders
     hold counts the runs and diverged runs of the merged table, adds the folders' wall
-    seconds and lists their devices; its rates and lengths are the first folder's."""
+    seconds, lists their devices and sessions; its rates are the first folder's, its
+    pretraining length the first folder's that pretrained."""
     out: dict[str, dict] = {}
     for suite in sorted(set(df["suite"])):
         held = [sm[suite] for sm in per_folder if suite in sm]
@@ -525,6 +526,10 @@ def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]
             for k in ("device_kind", "platform"):
                 sm[k] = ", ".join(dict.fromkeys(str(h.get(k, "?")) for h in held))
             sm["sessions"] = [x for h in held for x in h.get("sessions", [])]
+            # the pretraining length of the first folder that pretrained (a root of Random
+            # alone pretrained nothing; its merged Pretrained rows did)
+            for k in ("pretrain_iterations", "pretrain_iterations_own"):
+                sm[k] = next((h[k] for h in held if h.get(k)), sm.get(k))
         out[suite] = sm
     return out
 
