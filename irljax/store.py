@@ -124,9 +124,8 @@ def software_differences(old: dict | None, new: dict) -> list[str]:
     if not old:
         return []
     return [
-        f"{k} {old.get(k, '?')} -> {new.get(k, '?')}"
-        for k in sorted(set(old) | set(new))
-        if old.get(k) != new.get(k)
+        f"{k} {'?' if a is None else a} -> {'?' if b is None else b}"
+        for k, a, b in _diff_paths(old, new)
     ]
 
 
