@@ -319,16 +319,23 @@ def pretrain_rows(plan: Plan) -> np.ndarray:
     return np.unique(idx["pc"][uses[idx["method"]]])
 
 
+def pretrain_finite(curves) -> np.ndarray:
+    """Per row of ``curves`` (pretraining returns [rows, iterations]): whether the
+    pretrained policy counts as finite, i.e. its last 10 iterations' returns are finite
+    (the one rule behind ``pretrain_nonfinite_policies`` and :func:`pretrain_nonfinite`)."""
+    return np.isfinite(np.asarray(curves)[..., -10:]).all(axis=-1)
+
+
 def pretrain_nonfinite(suite: Suite, rows, curves) -> list[dict]:
     """The pretrained policies among ``rows`` (profile-major rows of ``curves``, the
     pretraining returns [profiles x changes, iterations]) that are not finite: a
-    non-finite return in their last 10 iterations (``pretrain_nonfinite_policies``'s
-    rule). One ``{profile, change, first_nonfinite_iteration}`` each: every run that
-    starts from one counts as diverged."""
+    non-finite return in their last 10 iterations (:func:`pretrain_finite`). One
+    ``{profile, change, first_nonfinite_iteration}`` each: every run that starts from one
+    counts as diverged."""
     out = []
     for row in np.asarray(rows, int):
         curve = np.asarray(curves[row])
-        if not np.isfinite(curve[-10:]).all():
+        if not pretrain_finite(curve):
             out.append({
                 "profile": suite.profiles[row // suite.changes],
                 "change": int(row % suite.changes),

@@ -49,6 +49,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     method_table,
     plan_suite,
     pretrain_chunk,
+    pretrain_finite,
     pretrain_keys,
     pretrain_lengths,
     pretrain_nonfinite,
@@ -589,7 +590,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     final = pre_returns[used, -10:]
     # rows are profile-major: [profiles, changes, last 10 iterations]
     by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
-    pre_ok = np.isfinite(final).all(axis=1)
+    pre_ok = pretrain_finite(pre_returns[used])
     dev = plan.mesh.devices.flat[0]
     summary = {
         "suite": plan.suite.name,

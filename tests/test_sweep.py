@@ -122,6 +122,8 @@ def test_nonfinite_pretraining_is_said_and_recorded(small_run, tmp_path, capsys)
     assert sm["pretrain_nonfinite"] == [
         {"profile": "modern", "change": 1, "first_nonfinite_iteration": 3}
     ]
+    assert sm["pretrain_nonfinite_policies"] == 1  # the count and the list: one rule
+    assert np.isfinite(sm["pretrain_final_return_mean"])  # the finite policy's alone
     df = pd.read_csv(bad / "runs.csv").drop_duplicates(["method", "change", "seed"])
     diverged = set(df[df.diverged_run][["method", "change"]].itertuples(index=False, name=None))
     assert diverged == {("pretrained", 1), ("proposed", 1)}  # Random starts fresh
