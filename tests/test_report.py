@@ -368,3 +368,21 @@ def test_merged_summary_takes_the_pretraining_length_of_a_folder_that_pretrained
     # the root's own length wins where it pretrained
     root["s"]["pretrain_iterations"] = {"paper": 200}
     assert merge_summaries(df, [root, other])["s"]["pretrain_iterations"] == {"paper": 200}
+
+
+def test_nonfinite_pretraining_span_per_profile():
+    # the report names, per profile, the first to the last first-non-finite iteration
+    from irljax.report.tables import iteration_span, pretraining_lines
+
+    assert iteration_span([7, 3, 5]) == "3-7" and iteration_span([4, 4]) == "4"
+    bad = [
+        {"profile": "paper", "change": 0, "first_nonfinite_iteration": 7},
+        {"profile": "paper", "change": 2, "first_nonfinite_iteration": 3},
+        {"profile": "modern", "change": 1, "first_nonfinite_iteration": 4},
+    ]
+    (line,) = [x for x in pretraining_lines({"reacher-I": {"pretrain_nonfinite": bad}}) if x]
+    assert "3 pretrained policies are not finite (`paper`: 2, first non-finite return " in line
+    assert "at iteration 3-7; `modern`: 1, first non-finite return at iteration 4)" in line
+    assert pretraining_lines({"reacher-I": {"pretrain_nonfinite_policies": 2}})[1].startswith(
+        "**Pretraining diverged** (reacher-I): 2 pretrained policies are not finite; "
+    )  # an older summary: the count alone

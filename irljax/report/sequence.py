@@ -55,6 +55,8 @@ def _read(folder: pathlib.Path, name: str):
 
 
 def _header(summary: dict) -> str:
+    from irljax.report.tables import iteration_span
+
     dev = summary.get("device_kind", "?")
     what = (
         f"{summary['sequences']} sequence(s) x {summary['seeds']} seeds, "
@@ -67,11 +69,10 @@ def _header(summary: dict) -> str:
         )
     )
     bad = summary.get("pretrain_nonfinite") or []
-    its = sorted(int(b["first_nonfinite_iteration"]) for b in bad)
     pre = (
         f" ({len(bad)} pretrained polic{'y' if len(bad) == 1 else 'ies'} not finite, first "
-        f"non-finite return at iteration {its[0]}"
-        + (f"-{its[-1]}" if its[-1] != its[0] else "")
+        "non-finite return at iteration "
+        + iteration_span([int(b["first_nonfinite_iteration"]) for b in bad])
         + ": every run that starts from one is among them)"
         if bad
         else ""

@@ -542,6 +542,13 @@ def overrides_text(ov: dict) -> str:
     )
 
 
+def iteration_span(its) -> str:
+    """``"3"`` or ``"3-7"``: the first to the last of the iterations ``its`` (the first
+    non-finite pretraining returns of :func:`irljax.plan.pretrain_nonfinite`'s list)."""
+    lo, hi = min(its), max(its)
+    return f"{lo}" + (f"-{hi}" if hi != lo else "")
+
+
 def pretraining_lines(summaries: dict[str, dict]) -> list[str]:
     """One line per suite whose pretraining diverged (``summary.json``'s
     ``pretrain_nonfinite``; older summaries: the count alone): its "diverged" runs are
@@ -562,8 +569,7 @@ def pretraining_lines(summaries: dict[str, dict]) -> list[str]:
             where = (
                 " ("
                 + "; ".join(
-                    f"`{p}`: {len(its)}, first non-finite return at iteration "
-                    f"{min(its)}" + (f"-{max(its)}" if max(its) != min(its) else "")
+                    f"`{p}`: {len(its)}, first non-finite return at iteration {iteration_span(its)}"
                     for p, its in by_prof.items()
                 )
                 + ")"
