@@ -326,6 +326,14 @@ def pretrain_finite(curves) -> np.ndarray:
     return np.isfinite(np.asarray(curves)[..., -10:]).all(axis=-1)
 
 
+def pretrain_final_mean(curves) -> float | None:
+    """``pretrain_final_return_mean``: the mean of the last 10 pretraining returns over the
+    rows of ``curves`` whose policy is finite (:func:`pretrain_finite`); None where none is."""
+    curves = np.asarray(curves)
+    ok = pretrain_finite(curves)
+    return float(curves[ok, -10:].mean()) if ok.any() else None
+
+
 def pretrain_nonfinite(suite: Suite, rows, curves) -> list[dict]:
     """The pretrained policies among ``rows`` (profile-major rows of ``curves``, the
     pretraining returns [profiles x changes, iterations]) that are not finite: a

@@ -332,7 +332,7 @@ def _summary(plan: SeqPlan, gathered, pre_returns, computed, seconds, wall) -> d
         "runs_computed_this_session": int(computed),
         "env_steps_per_second": steps / seconds if seconds else None,
         "pretrain_final_return_mean": (
-            float(np.nanmean(pre_returns[:, -10:])) if uses_pretraining(plan) else None
+            PL.pretrain_final_mean(pre_returns) if uses_pretraining(plan) else None
         ),
         "diverged_runs": int(
             (~gathered["finite"].reshape(len(gathered["finite"]), -1).all(1)).sum()

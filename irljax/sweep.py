@@ -49,6 +49,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     method_table,
     plan_suite,
     pretrain_chunk,
+    pretrain_final_mean,
     pretrain_finite,
     pretrain_keys,
     pretrain_lengths,
@@ -587,7 +588,6 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
     used = pretrain_rows(plan)
-    final = pre_returns[used, -10:]
     # rows are profile-major: [profiles, changes, last 10 iterations]
     by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
     pre_ok = pretrain_finite(pre_returns[used])
@@ -610,7 +610,7 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "env_steps_per_second": (steps / seconds) if seconds else None,
         "diverged_runs": int(diverged.sum()),
         "pretrain_nonfinite_policies": int((~pre_ok).sum()),
-        "pretrain_final_return_mean": float(final[pre_ok].mean()) if pre_ok.any() else None,
+        "pretrain_final_return_mean": pretrain_final_mean(pre_returns[used]),
         "pretrain_final_return_by_profile": {
             p: float(np.nanmean(last))
             for p, last in zip(plan.suite.profiles, by_profile, strict=True)

@@ -81,6 +81,7 @@ def test_nonfinite_pretraining_is_said_recorded_and_in_the_header(tmp_path, caps
     (bad,) = summary["pretrain_nonfinite"]
     assert bad["profile"] == "corrected" and bad["change"] == 0
     assert 0 <= bad["first_nonfinite_iteration"] < 2 and summary["diverged_runs"] == 2
+    assert summary["pretrain_final_return_mean"] is None  # no finite policy to average
     text = (out / "tables.md").read_text()
     assert "(1 pretrained policy not finite, first non-finite return at iteration" in text
     # the session's package versions are recorded (add_session) and stated in the report
