@@ -50,7 +50,6 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     plan_suite,
     pretrain_chunk,
     pretrain_final_mean,
-    pretrain_finite,
     pretrain_keys,
     pretrain_lengths,
     pretrain_nonfinite,
@@ -531,9 +530,15 @@ def _execute(
         )
         t_adapt = time.time()
         summary = _summarise(
-            plan, gathered, pre_returns, computed, seconds, pre_seconds, time.time() - t_start
+            plan,
+            gathered,
+            pre_returns,
+            pre_bad,
+            computed,
+            seconds,
+            pre_seconds,
+            time.time() - t_start,
         )
-        summary["pretrain_nonfinite"] = pre_bad
         summary["compile_seconds_ahead"] = compile_seconds  # the sweep's, every suite
         host_s["pretrain"]["phase"] = t_pre - t_start
         host_s["adapt"]["phase"] = t_adapt - t_pre
@@ -582,7 +587,8 @@ def profile_lr(plan) -> dict[str, float]:
     }
 
 
-def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall) -> dict:
+def _summarise(plan, gathered, pre_returns, pre_bad, computed, seconds, pre_seconds, wall) -> dict:
+    """``summary.json`` of one suite (``pre_bad``: :func:`pretrain_nonfinite`'s list)."""
     cfg = plan.cfg
     horizon = cfg.horizon or make_env(cfg.env).horizon
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
@@ -590,7 +596,6 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
     used = pretrain_rows(plan)
     # rows are profile-major: [profiles, changes, last 10 iterations]
     by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
-    pre_ok = pretrain_finite(pre_returns[used])
     dev = plan.mesh.devices.flat[0]
     summary = {
         "suite": plan.suite.name,
@@ -609,7 +614,8 @@ def _summarise(plan, gathered, pre_returns, computed, seconds, pre_seconds, wall
         "runs_computed_this_session": int(computed),
         "env_steps_per_second": (steps / seconds) if seconds else None,
         "diverged_runs": int(diverged.sum()),
-        "pretrain_nonfinite_policies": int((~pre_ok).sum()),
+        "pretrain_nonfinite_policies": len(pre_bad),
+        "pretrain_nonfinite": pre_bad,
         "pretrain_final_return_mean": pretrain_final_mean(pre_returns[used]),
         "pretrain_final_return_by_profile": {
             p: float(np.nanmean(last))
