@@ -358,10 +358,11 @@ def warn_pretrain_nonfinite(suite: Suite, bad: list[dict], n_rows: int) -> None:
     soon as pretraining ends."""
     if not bad or jax.process_index() != 0:
         return
+    from irljax.report.tables import iteration_span  # the report's wording (pandas)
+
     for prof in dict.fromkeys(b["profile"] for b in bad):
         mine = [b for b in bad if b["profile"] == prof]
-        its = sorted(b["first_nonfinite_iteration"] for b in mine)
-        span = f"{its[0]}" + (f"-{its[-1]}" if its[-1] != its[0] else "")
+        span = iteration_span([b["first_nonfinite_iteration"] for b in mine])
         print(
             f"[{suite.name}] warning: {len(mine)} of {n_rows} pretrained policies of "
             f"profile {prof} are not finite (changes {', '.join(str(b['change']) for b in mine)}; "

@@ -594,8 +594,12 @@ def _summarise(plan, gathered, pre_returns, pre_bad, computed, seconds, pre_seco
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
     used = pretrain_rows(plan)
-    # rows are profile-major: [profiles, changes, last 10 iterations]
-    by_profile = pre_returns.reshape(len(plan.suite.profiles), plan.suite.changes, -1)[..., -10:]
+    # rows are profile-major (profile i's are i * changes + change); per profile, the same
+    # rule as the overall mean: the policies some run uses, the finite ones
+    by_profile = {
+        p: pretrain_final_mean(pre_returns[used[used // plan.suite.changes == i]])
+        for i, p in enumerate(plan.suite.profiles)
+    }
     dev = plan.mesh.devices.flat[0]
     summary = {
         "suite": plan.suite.name,
@@ -617,11 +621,7 @@ def _summarise(plan, gathered, pre_returns, pre_bad, computed, seconds, pre_seco
         "pretrain_nonfinite_policies": len(pre_bad),
         "pretrain_nonfinite": pre_bad,
         "pretrain_final_return_mean": pretrain_final_mean(pre_returns[used]),
-        "pretrain_final_return_by_profile": {
-            p: float(np.nanmean(last))
-            for p, last in zip(plan.suite.profiles, by_profile, strict=True)
-            if np.isfinite(last).any()
-        },
+        "pretrain_final_return_by_profile": {p: m for p, m in by_profile.items() if m is not None},
         "target_eval_iterations": cfg.target_eval_iterations,
         "pretrain_iterations": {  # of the profiles some run pretrained for
             p: n

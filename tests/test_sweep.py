@@ -111,7 +111,7 @@ def test_nonfinite_pretraining_is_said_and_recorded(small_run, tmp_path, capsys)
     params = jax.tree.map(np.array, pre["params"])
     jax.tree.map(lambda x: x.__setitem__(1, np.nan), params)  # change 1's policy
     curve = np.array(pre["avg_return"])
-    curve[1, 3:] = np.nan
+    curve[1, 3] = np.nan  # one non-finite return in its last 10: not finite
     bad = tmp_path / "nav-I"
     save_tree(bad / "pretrain", {"params": params, "avg_return": curve})
     res = run_suite(suite, bad, chunk_size=4, progress=False, measure_latency=False)
@@ -123,7 +123,10 @@ def test_nonfinite_pretraining_is_said_and_recorded(small_run, tmp_path, capsys)
         {"profile": "modern", "change": 1, "first_nonfinite_iteration": 3}
     ]
     assert sm["pretrain_nonfinite_policies"] == 1  # the count and the list: one rule
-    assert np.isfinite(sm["pretrain_final_return_mean"])  # the finite policy's alone
+    # the finite policy's alone, overall and per profile (not the other's finite returns)
+    alone = float(curve[0, -10:].mean())
+    assert sm["pretrain_final_return_mean"] == pytest.approx(alone)
+    assert sm["pretrain_final_return_by_profile"] == {"modern": pytest.approx(alone)}
     df = pd.read_csv(bad / "runs.csv").drop_duplicates(["method", "change", "seed"])
     diverged = set(df[df.diverged_run][["method", "change"]].itertuples(index=False, name=None))
     assert diverged == {("pretrained", 1), ("proposed", 1)}  # Random starts fresh
