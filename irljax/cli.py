@@ -49,6 +49,11 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
         help="learning rates of the step-size control for Pretrained and IW, comma-separated, "
         "or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
     )
+    p.add_argument(
+        "--lr-methods",
+        help="the methods the --lr-grid runs, comma-separated (default: pretrained,iw); "
+        "each must be one of --methods",
+    )
     e = add_execution_options(p)
     e.add_argument(
         "--no-latency",
@@ -96,7 +101,16 @@ def _suite_from_args(name: str, args):
             ov["lr_grid"] = () if text == "none" else tuple(float(x) for x in text.split(","))
         except ValueError as e:
             raise ValueError(f"--lr-grid: expected numbers or 'none', got {args.lr_grid!r}") from e
-    return get_suite(name, **ov)
+    if getattr(args, "lr_methods", None):
+        ov["lr_methods"] = tuple(m.strip() for m in args.lr_methods.split(",") if m.strip())
+    suite = get_suite(name, **ov)
+    missing = [m for m in ov.get("lr_methods", ()) if m not in suite.methods]
+    if missing:
+        raise ValueError(
+            f"--lr-methods {', '.join(missing)}: not among the suite's methods "
+            f"({', '.join(suite.methods)}); add them to --methods"
+        )
+    return suite
 
 
 def _overrides(args):

@@ -270,6 +270,8 @@ def test_sharded_over_4_cpu_devices_equals_unsharded(tmp_path):
         (["bench", "--methods", "random,random"], "listed twice"),
         (["bench", "--seed", "99999999999999999999"], "seed must be"),
         (["bench", "--lr-grid", "0.1,x"], "--lr-grid"),
+        (["bench", "--lr-methods", "iww"], "unknown lr_methods"),
+        (["bench", "--methods", "random,pretrained", "--lr-methods", "iw"], "not among"),
         (["run", "nav-I", "--change", "25"], "out of range"),
         (["bench", "--config", "hidden=64"], "hidden must be"),
         (["bench", "--config", "learner=sgd"], "unknown learner"),
@@ -341,3 +343,21 @@ def test_config_booleans_parse():
 
     assert _literal("false") is False and _literal("True") is True
     assert _literal("(64, 64)") == (64, 64)
+
+
+def test_lr_methods_pick_which_methods_the_lr_grid_runs():
+    """``--lr-methods``: the grid runs the named methods only, at its rates beside their
+    own (a per-method step: Pretrained at its lr, the authors' IW at a smaller one)."""
+    from irljax.cli import _suite_from_args, build_parser
+    from irljax.plan import variants
+
+    argv = ["run", "reacher-I", "--profiles", "paper", "--methods", "pretrained,proposed-ref"]
+    args = build_parser().parse_args(argv + ["--lr-grid", "0.005", "--lr-methods", "proposed-ref"])
+    names = [v.label for v in variants(_suite_from_args("reacher-I", args))]
+    assert names == ["pretrained", "proposed-ref", "proposed-ref@lr=0.005"]
+    lrs = {v.label: v.values["lr"] for v in variants(_suite_from_args("reacher-I", args))}
+    assert lrs["proposed-ref@lr=0.005"] == 0.005 and lrs["pretrained"] == lrs["proposed-ref"]
+    # without the option the default methods (pretrained, iw) take the grid
+    args = build_parser().parse_args(argv + ["--lr-grid", "0.005"])
+    names = [v.label for v in variants(_suite_from_args("reacher-I", args))]
+    assert names == ["pretrained", "proposed-ref", "pretrained@lr=0.005"]
