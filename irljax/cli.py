@@ -46,8 +46,8 @@ QUICK = {
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     add_protocol_options(p, "random changes M_{t-1} -> M_t (paper: 20)").add_argument(
         "--lr-grid",
-        help="learning rates of the step-size control for Pretrained and IW, comma-separated, "
-        "or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
+        help="learning rates of the step-size control for the --lr-methods (default: Pretrained "
+        "and IW), comma-separated, or 'none' (default: 0.005,0.01,0.02,0.03,0.05)",
     )
     p.add_argument(
         "--lr-methods",
