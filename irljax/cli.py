@@ -25,6 +25,7 @@ from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-ex
     ALSO_HELP,
     _kv,
     _literal,
+    _names,
     _positive,
     add_execution_options,
     add_protocol_options,
@@ -92,9 +93,9 @@ def _suite_from_args(name: str, args):
         if v is not None:
             ov[field] = v
     if args.methods:
-        ov["methods"] = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+        ov["methods"] = _names(args.methods)
     if getattr(args, "profiles", None):
-        ov["profiles"] = tuple(m.strip() for m in args.profiles.split(",") if m.strip())
+        ov["profiles"] = _names(args.profiles)
     if getattr(args, "lr_grid", None):
         text = args.lr_grid.strip().lower()
         try:
@@ -102,7 +103,7 @@ def _suite_from_args(name: str, args):
         except ValueError as e:
             raise ValueError(f"--lr-grid: expected numbers or 'none', got {args.lr_grid!r}") from e
     if getattr(args, "lr_methods", None):
-        ov["lr_methods"] = tuple(m.strip() for m in args.lr_methods.split(",") if m.strip())
+        ov["lr_methods"] = _names(args.lr_methods)
     suite = get_suite(name, **ov)
     missing = [m for m in ov.get("lr_methods", ()) if m not in suite.methods]
     if missing:
@@ -301,7 +302,7 @@ def _bench_scale(args):
 
 
 def cmd_bench(args) -> int:
-    names = _suite_names([n.strip() for n in args.suites.split(",") if n.strip()])
+    names = _suite_names(list(_names(args.suites)))
     suites = [_suite_from_args(n, args) for n in names]  # bad input fails here, at once
     method_ov, config_ov = _overrides(args)
     # before anything touches a JAX backend

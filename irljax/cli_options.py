@@ -14,6 +14,11 @@ def _kv(text: str) -> tuple[str, str]:
     return k.strip(), v.strip()
 
 
+def _names(text: str) -> tuple[str, ...]:
+    """A comma-separated list of names, blanks and empty items dropped."""
+    return tuple(n.strip() for n in text.split(",") if n.strip())
+
+
 def _literal(v: str):
     if v.lower() in ("true", "false"):
         return v.lower() == "true"

@@ -15,7 +15,13 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from irljax.cli_options import _kv, _positive, add_execution_options, add_protocol_options
+from irljax.cli_options import (
+    _kv,
+    _names,
+    _positive,
+    add_execution_options,
+    add_protocol_options,
+)
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -76,7 +82,7 @@ def spec_from_args(args):
             ph[k] = float(v)
         except ValueError as e:
             raise ValueError(f"--ph {k}: expected a number, got {v!r}") from e
-    triggers = tuple(t.strip() for t in args.triggers.split(",") if t.strip())
+    triggers = _names(args.triggers)
     return SequenceSpec(
         kind="stream" if args.stream else "sequence",
         n_changes=args.n_changes,

@@ -353,9 +353,8 @@ def test_lr_methods_pick_which_methods_the_lr_grid_runs():
 
     argv = ["run", "reacher-I", "--profiles", "paper", "--methods", "pretrained,proposed-ref"]
     args = build_parser().parse_args(argv + ["--lr-grid", "0.005", "--lr-methods", "proposed-ref"])
-    names = [v.label for v in variants(_suite_from_args("reacher-I", args))]
-    assert names == ["pretrained", "proposed-ref", "proposed-ref@lr=0.005"]
     lrs = {v.label: v.values["lr"] for v in variants(_suite_from_args("reacher-I", args))}
+    assert list(lrs) == ["pretrained", "proposed-ref", "proposed-ref@lr=0.005"]
     assert lrs["proposed-ref@lr=0.005"] == 0.005 and lrs["pretrained"] == lrs["proposed-ref"]
     # without the option the default methods (pretrained, iw) take the grid
     args = build_parser().parse_args(argv + ["--lr-grid", "0.005"])

@@ -5,9 +5,9 @@ cd /tmp/cpuw2
 # Pretrained at a larger lr closed most of the authors' IW's gain; here the authors' IW
 # (proposed-ref) at half its lr, 0.005 (its weights' batch mean is about 2.25, so its step
 # at 0.005 is about Pretrained's at 0.011; the estimate before the run: the gradient norms
-# at iteration 0, measured at the end of this script, say 1.6x on I and 1.2x on II), beside lr 0.01 (a check: equals session 22's
-# proposed-ref run for run), from the committed pretrained policies (restored, loaded,
-# not retrained). As run: TYPES="I II" from 02:10 UTC, after run-pretrained-lr-III.sh had
+# at iteration 0, measured at the end of this script, say 1.6x on I, 1.2x on II and 1.4x
+# on III), beside lr 0.01 (a check: equals session 22's proposed-ref run for run), from
+# the committed pretrained policies (restored, loaded, not retrained). As run: TYPES="I II" from 02:10 UTC, after run-pretrained-lr-III.sh had
 # finished (a fresh clone's `.ci/run` ran beside Type II), then TYPES=III.
 for T in ${TYPES:-I II}; do
   mkdir -p /tmp/iwlr/reacher-$T
