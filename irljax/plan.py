@@ -74,12 +74,10 @@ def train_config(
 
 
 def pretrain_lengths(suite: Suite) -> dict[str, int]:
-    if suite.pretrain_iterations is not None:
-        return {p: suite.pretrain_iterations for p in suite.profiles}
-    return {
-        p: P.pretrain_iterations(P.get_profile(p, suite.suite_kind), suite.name)
-        for p in suite.profiles
-    }
+    """{profile: its pretraining iterations} (:func:`irljax.profiles.pretrain_lengths`)."""
+    return P.pretrain_lengths(
+        suite.profiles, suite.name, suite.suite_kind, suite.pretrain_iterations
+    )
 
 
 def variants(suite: Suite, method_overrides: dict | None = None) -> list[Variant]:

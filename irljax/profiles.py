@@ -366,6 +366,19 @@ def pretrain_iterations(profile: Profile, suite: str) -> int:
     return int(v)
 
 
+def pretrain_lengths(
+    profiles, suite: str, suite_kind: str, fixed: int | None = None
+) -> dict[str, int]:
+    """{profile: pretraining iterations it runs in ``suite``}: ``fixed`` for every profile
+    where given (``--pretrain-iterations``, recorded as the suite's
+    ``pretrain_iterations``), else each profile's own length (:func:`pretrain_iterations`).
+    The one rule the sweep (:func:`irljax.plan.pretrain_lengths`) and the report (which
+    reads it back from a manifest) share."""
+    if fixed is not None:
+        return {str(p): fixed for p in profiles}
+    return {str(p): pretrain_iterations(get_profile(str(p), suite_kind), suite) for p in profiles}
+
+
 def describe(name: str, suite_kind: str = "navigation") -> str:
     """Every value of a profile with its source, as text."""
     p = get_profile(name, suite_kind)

@@ -374,9 +374,11 @@ def _read_manifest(path: pathlib.Path):
 
 def _manifest_pretrain(manifest) -> tuple[dict[str, int], dict[str, int]]:
     """From a sweep's parsed ``manifest.json``: ({profile: pretraining iterations run},
-    {profile: that profile's own length}); empty where the manifest is absent or
-    unreadable (the summaries written before they carried the length).
-    ``pretrain_iterations: null`` there means each profile's own length."""
+    {profile: that profile's own length}), by the sweep's own rule
+    (:func:`irljax.profiles.pretrain_lengths`; ``pretrain_iterations: null`` there means
+    each profile's own length); empty where the manifest is absent or unreadable (the
+    summaries written before they carried the length). A profile this version does not
+    know is left out of what needs its own length."""
     try:
         suite = manifest["suite"]
         profiles = [str(p) for p in suite.get("profiles") or []]
@@ -384,12 +386,26 @@ def _manifest_pretrain(manifest) -> tuple[dict[str, int], dict[str, int]]:
         name, kind = str(suite.get("name", "")), str(suite.get("suite_kind", ""))
     except (KeyError, TypeError, AttributeError):  # None, or not a sweep's manifest
         return {}, {}
-    own = {p: v for p in profiles if (v := own_pretrain(p, name, kind)) is not None}
+    own = _lengths(profiles, name, kind)
     if n is None:
         return dict(own), own
     if isinstance(n, int) and not isinstance(n, bool):
-        return {p: n for p in profiles}, own
+        return _lengths(profiles, name, kind, n), own
     return {}, own
+
+
+def _lengths(profiles: list[str], suite: str, suite_kind: str, fixed: int | None = None):
+    """:func:`irljax.profiles.pretrain_lengths`, profile by profile, leaving out those it
+    cannot size."""
+    from irljax import profiles as P  # the report reads files; profiles pulls in jax
+
+    out = {}
+    for p in profiles:
+        try:
+            out.update(P.pretrain_lengths([p], suite, suite_kind, fixed))
+        except (ValueError, KeyError, TypeError):
+            continue
+    return out
 
 
 def manifest_overrides(manifest) -> dict[str, float]:
@@ -401,17 +417,6 @@ def manifest_overrides(manifest) -> dict[str, float]:
         return {**dict(method), **{f"env.{k}": v for k, v in dict(env).items()}}
     except (ValueError, TypeError, AttributeError):
         return {}
-
-
-def own_pretrain(profile: str, suite: str, suite_kind: str) -> int | None:
-    """The profile's own pretraining length for ``suite`` (the authors' scripts' for
-    ``public-code`` and ``paper``; :mod:`irljax.profiles`); None where unknown."""
-    from irljax import profiles as P  # the report reads files; profiles pulls in jax
-
-    try:
-        return P.pretrain_iterations(P.get_profile(profile, suite_kind), suite)
-    except (ValueError, KeyError, TypeError):
-        return None
 
 
 def profile_lr(summaries: dict[str, dict], suite: str, profile: str) -> float | None:
