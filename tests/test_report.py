@@ -295,6 +295,16 @@ def test_pretraining_shorter_than_the_profile_is_named(tmp_path):
     assert report.tables.short_pretraining(report.load_summaries(root)["reacher-II"]) == {}
     assert report.tables.pretrain_text({"pretrain_iterations": {"a": 1, "b": 2}}) == "a 1, b 2"
     assert report.tables.pretrain_text({}) == "-"
+    # the sweep's own rule, read back: a profile this version does not know keeps a
+    # fixed length and has no own one; null means each known profile's own length
+    from irljax.report.load import _manifest_pretrain
+
+    suite = {"name": "reacher-II", "suite_kind": "mujoco-reacher"}
+    fixed = {"suite": {**suite, "pretrain_iterations": 200, "profiles": ["paper", "gone"]}}
+    assert _manifest_pretrain(fixed) == ({"paper": 200, "gone": 200}, {"paper": 500})
+    own = {"suite": {**suite, "pretrain_iterations": None, "profiles": ["paper", "gone"]}}
+    assert _manifest_pretrain(own) == ({"paper": 500}, {"paper": 500})
+    assert _manifest_pretrain(None) == ({}, {})
 
 
 def test_user_overrides_are_stated_in_the_report(tmp_path):
