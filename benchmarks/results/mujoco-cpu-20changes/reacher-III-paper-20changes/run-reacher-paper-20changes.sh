@@ -6,7 +6,8 @@ set -x
 # 20-25's). Session 22's command (Type II, 20 changes x 1 seed under `paper`, 500 / 500)
 # on another type: one factor against the 4 x 5 runs of sessions 20-21, the number of
 # changes (4 -> 20; one seed instead of five). Type III first (its Pretrained - Random was
-# -0.09 +- 2.02 at 4 x 5), 07:40 UTC on, alone but for the fresh-clone test suite at the end.
+# -0.09 +- 2.02 at 4 x 5), then Type I. As run: III 07:37-08:45 UTC, alone; I 08:51-10:07 UTC
+# (the fresh-clone test suite beside it for 15 min).
 T=${1:?type: I, II or III}
 W=/tmp/p20-$T
 mkdir -p $W
