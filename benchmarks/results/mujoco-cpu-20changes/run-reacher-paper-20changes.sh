@@ -1,5 +1,6 @@
 set -x
-# Usage: bash run-reacher-paper-20changes.sh T   (T = I, II or III; run from a checkout whose
+# Usage: bash benchmarks/results/mujoco-cpu-20changes/run-reacher-paper-20changes.sh T
+#   (T = I, II or III; run from a checkout whose
 # .venv is built; writes to /tmp/p20-T, then copies what is committed into
 # benchmarks/results/mujoco-cpu-20changes/reacher-T-paper-20changes/).
 # CPU, session 26 (2026-12-21), code of commit eda748a (Intel Xeon, AVX-512, as sessions
