@@ -1,0 +1,40 @@
+"""Per profile, the mean of the last 10 pretraining returns of a suite folder's pretrained
+policies (its ``pretrain`` checkpoint), computed as ``pretrain_final_return_by_profile`` in
+summary.json (irljax.plan.pretrain_final_mean), beside session 13's HalfCheetah summary:
+whether two sweeps pretrained the same policies (RESULTS 3.1, session 27).
+
+    python pretrain_means.py FOLDER [FOLDER ...]
+"""
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+from irljax.plan import pretrain_final_mean
+from irljax.store import load_tree
+
+S13 = "benchmarks/results/mujoco-cpu-20changes/mujoco/halfcheetah/summary.json"
+
+
+def means(folder: pathlib.Path) -> dict[str, float | None]:
+    suite = json.loads((folder / "manifest.json").read_text())["suite"]
+    curves = np.asarray(load_tree(folder / "pretrain", "pretrained policies")["avg_return"])
+    n = int(suite["changes"])
+    return {
+        p: pretrain_final_mean(curves[i * n : (i + 1) * n]) for i, p in enumerate(suite["profiles"])
+    }
+
+
+def main() -> None:
+    s13 = json.loads(pathlib.Path(S13).read_text())["pretrain_final_return_by_profile"]
+    print(f"session 13 ({S13}): {s13}")
+    for f in sys.argv[1:]:
+        m = means(pathlib.Path(f))
+        same = {p: (m[p] == s13[p]) if p in s13 else None for p in m}
+        print(f"{f}: {m}; equal to session 13's: {same}")
+
+
+if __name__ == "__main__":
+    main()
