@@ -3,7 +3,7 @@ policies (its ``pretrain`` checkpoint), computed as ``pretrain_final_return_by_p
 summary.json (irljax.plan.pretrain_final_mean), beside session 13's HalfCheetah summary:
 whether two sweeps pretrained the same policies (RESULTS 3.1, session 27).
 
-    python pretrain_means.py FOLDER [FOLDER ...]
+    python pretrain_means.py FOLDER [FOLDER ...]   (from the project root: S13 is relative)
 """
 
 import json
