@@ -16,7 +16,10 @@ iterations), beside the paper's printed numbers (``irljax.report.paper.PAPER``):
 
 Writes ``DIR/curves.csv.gz`` (domain, suite, method, iteration, return; pandas),
 ``DIR/summary.csv`` (one row per curve: first, mean, last-10 mean, iterations, the
-paper's mean and s.e.), ``DIR/summary.md`` and ``DIR/curves.png`` (one panel per domain).
+paper's mean and s.e.), ``DIR/gaps.csv`` (per domain and window of the first N iterations,
+``--windows``: Proposed - Pretrained and Pretrained - Random, the tables' orderings, to set
+beside a run of N iterations), ``DIR/summary.md`` and ``DIR/curves.png`` (one panel per
+domain).
 A demo trial is one change and one seed, against the paper's 20 changes x 5 seeds: it
 says what their code does on that change, not what its mean over changes is.
 """
@@ -154,6 +157,55 @@ def summarise(curves: pd.DataFrame, first: int = 100) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def gaps(curves: pd.DataFrame, windows: list[int]) -> pd.DataFrame:
+    """Per domain and window N (the first N adaptation iterations; a window past a curve's
+    length is that curve's whole run, and one at or past every curve's length is written
+    once, as the whole run): Proposed - Pretrained and Pretrained - Random, each the
+    difference of the two curves' means over iterations < N (one change, one seed: no s.e.).
+    A domain without one of the three curves gets NaN for the gaps that need it."""
+    rows = []
+    for (domain, suite), g in curves.groupby(["domain", "suite"], sort=False):
+        g = g[g["method"] != PRETRAIN]
+        length = int(g["iteration"].max()) + 1
+        for n in sorted({min(w, length) for w in windows} | {length}):
+
+            def score(m, n=n, g=g):
+                r = g[(g["method"] == m) & (g["iteration"] < n)]["return"]
+                return r.mean() if len(r) else np.nan
+
+            rows.append(
+                {
+                    "domain": domain,
+                    "suite": suite,
+                    "first_n": n,
+                    "whole_run": n == length,
+                    "proposed_minus_pretrained": score("proposed") - score("pretrained"),
+                    "pretrained_minus_random": score("pretrained") - score("random"),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _gaps_md(table: pd.DataFrame) -> str:
+    lines = [
+        "## The orderings over the first N iterations",
+        "",
+        "Proposed - Pretrained and Pretrained - Random over each curve's first N adaptation "
+        "iterations (`gaps.csv`): a run of N iterations scores that window, so a reduced run "
+        "sets beside the row of its N. One change, one seed (no s.e.).",
+        "",
+        "| domain (ours) | first N | Proposed - Pretrained | Pretrained - Random |",
+        "|---|---|---|---|",
+    ]
+    for r in table.itertuples():
+        n = f"{r.first_n} (all)" if r.whole_run else str(r.first_n)
+        lines.append(
+            f"| {r.domain} (`{r.suite}`) | {n} | {r.proposed_minus_pretrained:+.2f} | "
+            f"{r.pretrained_minus_random:+.2f} |"
+        )
+    return "\n".join(lines + [""])
+
+
 def _md(summary: pd.DataFrame, commit: str, first: int = 100) -> str:
     order = ["random", "pretrained", "prpg", "pr", "iw", "proposed", PRETRAIN]
     lines = [
@@ -222,10 +274,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repo", required=True, type=pathlib.Path, help="clone or git dir of irl_cs")
     ap.add_argument("--out", required=True, type=pathlib.Path)
     ap.add_argument("--first", type=int, default=100, help="also score the first N iterations")
+    ap.add_argument(
+        "--windows",
+        default="30,100",
+        help="comma-separated N: the orderings over the first N iterations (gaps.csv); "
+        "every curve's whole run is always added",
+    )
     ap.add_argument("--no-plot", action="store_true")
     a = ap.parse_args(argv)
     if a.first < 1:
         ap.error("--first must be at least 1")
+    try:
+        windows = [int(w) for w in a.windows.split(",")]
+    except ValueError:
+        ap.error(f"--windows: comma-separated whole numbers, got {a.windows!r}")
+    if min(windows) < 1:
+        ap.error("--windows: each N must be at least 1")
     try:
         curves, commit = read_curves(a.repo)
     except RepoError as e:
@@ -236,7 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     curves.to_csv(a.out / "curves.csv.gz", index=False, float_format="%.7g", compression=gz)
     summary = summarise(curves, a.first)
     summary.to_csv(a.out / "summary.csv", index=False, float_format="%.4f")
-    (a.out / "summary.md").write_text(_md(summary, commit, a.first))
+    table = gaps(curves, windows)
+    table.to_csv(a.out / "gaps.csv", index=False, float_format="%.4f")
+    (a.out / "summary.md").write_text(_md(summary, commit, a.first) + "\n" + _gaps_md(table))
     if not a.no_plot:
         plot(curves, a.out / "curves.png")
     print((a.out / "summary.md").read_text())

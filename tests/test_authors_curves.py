@@ -91,7 +91,12 @@ def test_summary_scores_the_mean_over_iterations_beside_the_paper(repo):
 def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
     out = tmp_path / "out"
     assert ac.main(["--repo", str(repo), "--out", str(out), "--no-plot"]) == 0
-    assert set(p.name for p in out.iterdir()) == {"curves.csv.gz", "summary.csv", "summary.md"}
+    assert set(p.name for p in out.iterdir()) == {
+        "curves.csv.gz",
+        "summary.csv",
+        "gaps.csv",
+        "summary.md",
+    }
     assert len(pd.read_csv(out / "curves.csv.gz")) == 20 * 4 + 2 + 4
     md = (out / "summary.md").read_text()
     assert "| Proposed | 20 | -30.00 | -20.50 | -20.50 | -15.50 | -6.14 +- 0.44 |" in md
@@ -102,6 +107,34 @@ def test_main_writes_tables_and_errors_clearly(repo, tmp_path, capsys):
     assert ac.main(["--repo", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o2")]) == 2
     assert "neither a clone nor a git directory" in capsys.readouterr().err
     assert not (tmp_path / "o2").exists()  # nothing written on bad input
+    with pytest.raises(SystemExit):
+        ac.main(["--repo", str(repo), "--out", str(tmp_path / "o3"), "--windows", "30,x"])
+    assert "--windows" in capsys.readouterr().err and not (tmp_path / "o3").exists()
+
+
+def test_gaps_are_the_orderings_over_the_first_n_iterations(repo, tmp_path):
+    curves, _ = ac.read_curves(repo)
+    t = ac.gaps(curves, [10, 50]).set_index(["domain", "first_n"])
+    # reacher_v1 runs 20 iterations: window 10, and 50 capped to the whole run (once)
+    assert list(t.loc["reacher_v1"].index) == [10, 20]
+    r10 = t.loc[("reacher_v1", 10)]
+    assert r10["proposed_minus_pretrained"] == pytest.approx(np.mean(np.arange(10.0) - 30) + 12)
+    random10 = np.linspace(-17, -15, 20)[:10].mean()
+    assert r10["pretrained_minus_random"] == pytest.approx(-12 - random10)
+    assert not r10["whole_run"] and t.loc[("reacher_v1", 20), "whole_run"]
+    whole = t.loc[("reacher_v1", 20), "proposed_minus_pretrained"]
+    assert whole == pytest.approx(np.mean(np.arange(20.0) - 30) + 12)
+    # swimmer has Proposed only: both gaps undefined, not zero
+    assert (
+        t.loc[("swimmer", 2)][["proposed_minus_pretrained", "pretrained_minus_random"]].isna().all()
+    )
+    assert (
+        ac.main(["--repo", str(repo), "--out", str(tmp_path / "o"), "--no-plot", "--windows", "5"])
+        == 0
+    )
+    md = (tmp_path / "o" / "summary.md").read_text()
+    assert "| reacher_v1 (`reacher-I`) | 5 | -16.00 | +4.79 |" in md
+    assert "| reacher_v1 (`reacher-I`) | 20 (all) | -8.50 | +4.00 |" in md
 
 
 def test_report_demo_numbers_are_the_committed_summary():
