@@ -22,9 +22,10 @@ import numpy as np
 from irljax.store import CheckpointError, load_tree
 
 
-def curve_rows(folder: pathlib.Path) -> list[dict]:
-    """One dict per (profile, change) of the folder's pretraining (rows are profile-major,
-    as the sweep stores them)."""
+def load_curves(folder: pathlib.Path) -> tuple[list[str], int, np.ndarray]:
+    """A suite folder's profiles, number of changes and pretraining returns [profiles x
+    changes, iterations] (its ``pretrain`` checkpoint; rows are profile-major, as the sweep
+    stores them), checked against its manifest."""
     manifest = json.loads((folder / "manifest.json").read_text())
     suite = manifest["suite"]
     profiles, changes = list(suite["profiles"]), int(suite["changes"])
@@ -34,6 +35,12 @@ def curve_rows(folder: pathlib.Path) -> list[dict]:
             f"{folder}: {curves.shape[0]} pretraining curves, the manifest's "
             f"{len(profiles)} profiles x {changes} changes want {len(profiles) * changes}"
         )
+    return profiles, changes, curves
+
+
+def curve_rows(folder: pathlib.Path) -> list[dict]:
+    """One dict per (profile, change) of the folder's pretraining."""
+    profiles, changes, curves = load_curves(folder)
     out = []
     for row, curve in enumerate(curves):
         fin = np.isfinite(curve)

@@ -332,6 +332,21 @@ def pretrain_final_mean(curves) -> float | None:
     return float(curves[ok, -10:].mean()) if ok.any() else None
 
 
+def pretrain_final_by_profile(profiles, changes: int, curves, rows=None) -> dict[str, float]:
+    """``pretrain_final_return_by_profile``: per profile, :func:`pretrain_final_mean` over
+    its rows among ``rows`` of ``curves`` (profile-major: profile i's rows are
+    ``i * changes + change``; default every row), the overall mean's rule per profile. A
+    profile with no finite policy among them is left out."""
+    curves = np.asarray(curves)
+    rows = np.arange(curves.shape[0]) if rows is None else np.asarray(rows, int)
+    out = {}
+    for i, p in enumerate(profiles):
+        m = pretrain_final_mean(curves[rows[rows // changes == i]])
+        if m is not None:
+            out[p] = m
+    return out
+
+
 def pretrain_nonfinite(suite: Suite, rows, curves) -> list[dict]:
     """The pretrained policies among ``rows`` (profile-major rows of ``curves``, the
     pretraining returns [profiles x changes, iterations]) that are not finite: a

@@ -49,6 +49,7 @@ from irljax.plan import (  # noqa: F401  (re-exported: the sweep's public names)
     method_table,
     plan_suite,
     pretrain_chunk,
+    pretrain_final_by_profile,
     pretrain_final_mean,
     pretrain_keys,
     pretrain_lengths,
@@ -593,13 +594,7 @@ def _summarise(plan, gathered, pre_returns, pre_bad, computed, seconds, pre_seco
     horizon = cfg.horizon or make_env(cfg.env).horizon
     steps = computed * cfg.iterations * cfg.batch_episodes * horizon
     diverged = ~gathered["finite"].all(axis=1)
-    used = pretrain_rows(plan)
-    # rows are profile-major (profile i's are i * changes + change); per profile, the same
-    # rule as the overall mean: the policies some run uses, the finite ones
-    by_profile = {
-        p: pretrain_final_mean(pre_returns[used[used // plan.suite.changes == i]])
-        for i, p in enumerate(plan.suite.profiles)
-    }
+    used = pretrain_rows(plan)  # the policies some run uses
     dev = plan.mesh.devices.flat[0]
     summary = {
         "suite": plan.suite.name,
@@ -621,7 +616,9 @@ def _summarise(plan, gathered, pre_returns, pre_bad, computed, seconds, pre_seco
         "pretrain_nonfinite_policies": len(pre_bad),
         "pretrain_nonfinite": pre_bad,
         "pretrain_final_return_mean": pretrain_final_mean(pre_returns[used]),
-        "pretrain_final_return_by_profile": {p: m for p, m in by_profile.items() if m is not None},
+        "pretrain_final_return_by_profile": pretrain_final_by_profile(
+            plan.suite.profiles, plan.suite.changes, pre_returns, used
+        ),
         "target_eval_iterations": cfg.target_eval_iterations,
         "pretrain_iterations": {  # of the profiles some run pretrained for
             p: n

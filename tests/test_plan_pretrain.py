@@ -128,3 +128,21 @@ def test_pretrain_rows_are_those_of_methods_using_the_old_policy(tmp_path):
     assert rows(("random", "prpg"))[0] == list(range(6))  # PRPG reuses theta*_{t-1}
     assert rows(("random", "pretrained"), change=[1])[0] == [1, 4]
     assert rows(("random",), reuse_prob=0.5)[0] == list(range(6))  # --set reaches it
+
+
+def test_pretrain_final_by_profile_is_the_overall_rule_per_profile():
+    """summary.json's pretrain_final_return_by_profile: rows are profile-major; per profile
+    the mean of the last 10 returns of its finite policies among the rows given, a profile
+    with none left out."""
+    from irljax.plan import pretrain_final_by_profile, pretrain_final_mean
+
+    changes, iters = 3, 12
+    curves = np.arange(2 * changes * iters, dtype=float).reshape(2 * changes, iters)
+    curves[1, -1] = np.nan  # profile a, change 1: not finite
+    got = pretrain_final_by_profile(["a", "b"], changes, curves)
+    assert got["a"] == pretrain_final_mean(curves[[0, 2]])
+    assert got["b"] == float(curves[3:, -10:].mean())
+    # only the rows some run uses: profile a keeps change 1 alone (not finite), so it is
+    # left out, not reported as None or NaN
+    only = pretrain_final_by_profile(["a", "b"], changes, curves, rows=[1, 4])
+    assert only == {"b": float(curves[4, -10:].mean())}

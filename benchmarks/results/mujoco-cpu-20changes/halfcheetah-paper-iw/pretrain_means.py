@@ -1,6 +1,6 @@
 """Per profile, the mean of the last 10 pretraining returns of a suite folder's pretrained
 policies (its ``pretrain`` checkpoint), computed as ``pretrain_final_return_by_profile`` in
-summary.json (irljax.plan.pretrain_final_mean), beside session 13's HalfCheetah summary:
+summary.json (irljax.plan.pretrain_final_by_profile), beside session 13's HalfCheetah summary:
 whether two sweeps pretrained the same policies (RESULTS 3.1, session 27).
 
     python pretrain_means.py FOLDER [FOLDER ...]   (from the project root: S13 is relative)
@@ -10,21 +10,17 @@ import json
 import pathlib
 import sys
 
-import numpy as np
+sys.path.insert(0, "benchmarks")  # run from the project root
 
-from irljax.plan import pretrain_final_mean
-from irljax.store import load_tree
+from pretrain_curves import load_curves  # noqa: E402
+
+from irljax.plan import pretrain_final_by_profile  # noqa: E402
 
 S13 = "benchmarks/results/mujoco-cpu-20changes/mujoco/halfcheetah/summary.json"
 
 
-def means(folder: pathlib.Path) -> dict[str, float | None]:
-    suite = json.loads((folder / "manifest.json").read_text())["suite"]
-    curves = np.asarray(load_tree(folder / "pretrain", "pretrained policies")["avg_return"])
-    n = int(suite["changes"])
-    return {
-        p: pretrain_final_mean(curves[i * n : (i + 1) * n]) for i, p in enumerate(suite["profiles"])
-    }
+def means(folder: pathlib.Path) -> dict[str, float]:
+    return pretrain_final_by_profile(*load_curves(folder))
 
 
 def main() -> None:
