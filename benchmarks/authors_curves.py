@@ -168,19 +168,17 @@ def gaps(curves: pd.DataFrame, windows: list[int]) -> pd.DataFrame:
         g = g[g["method"] != PRETRAIN]
         length = int(g["iteration"].max()) + 1
         for n in sorted({min(w, length) for w in windows} | {length}):
-
-            def score(m, n=n, g=g):
-                r = g[(g["method"] == m) & (g["iteration"] < n)]["return"]
-                return r.mean() if len(r) else np.nan
-
+            score = g[g["iteration"] < n].groupby("method")["return"].mean()
             rows.append(
                 {
                     "domain": domain,
                     "suite": suite,
                     "first_n": n,
                     "whole_run": n == length,
-                    "proposed_minus_pretrained": score("proposed") - score("pretrained"),
-                    "pretrained_minus_random": score("pretrained") - score("random"),
+                    "proposed_minus_pretrained": score.get("proposed", np.nan)
+                    - score.get("pretrained", np.nan),
+                    "pretrained_minus_random": score.get("pretrained", np.nan)
+                    - score.get("random", np.nan),
                 }
             )
     return pd.DataFrame(rows)

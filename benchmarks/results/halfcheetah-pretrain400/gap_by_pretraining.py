@@ -1,35 +1,35 @@
 """Proposed - Pretrained per change under 400 against 80 pretraining iterations (the same
 6 changes: this folder's run and the first 6 of halfcheetah-adapt100's), and the paired
 difference of the two gaps, over iterations 0-29, 0-99 and 90-99 (RESULTS 3.1, session 28).
+Scores as `benchmarks/paired.py` makes them (irljax.report: per change, seed-mean score
+over the window, diverged runs left out).
 
     python benchmarks/results/halfcheetah-pretrain400/gap_by_pretraining.py   (project root)
 """
 
-import numpy as np
-import pandas as pd
+import pathlib
 
-D = "benchmarks/results"
-RUNS = {400: f"{D}/halfcheetah-pretrain400/halfcheetah/runs.csv.gz",
-        80: f"{D}/halfcheetah-adapt100/halfcheetah/runs.csv.gz"}  # fmt: skip
+from irljax.report import stats
+from irljax.report.load import load_merged
 
-
-def gap(path: str, lo: int, hi: int) -> pd.Series:
-    d = pd.read_csv(path)
-    d = d[(d.iteration >= lo) & (d.iteration < hi)]
-    s = d.groupby(["method", "change"]).avg_return.mean().unstack(0)
-    return s["proposed"] - s["pretrained"]
+D = pathlib.Path("benchmarks/results")
+P400, P80 = D / "halfcheetah-pretrain400/halfcheetah", D / "halfcheetah-adapt100/halfcheetah"
 
 
-def ms(x: pd.Series) -> str:
-    return f"{x.mean():+.2f} +- {x.std(ddof=1) / np.sqrt(len(x)):.2f}"
+def ms(x) -> str:
+    m, se = stats.mean_se(x)
+    return f"{m:+.2f} +- {se:.2f}"
 
 
 def main() -> None:
+    df = load_merged(P400, [(P80, "p80")], same_runs=False)
     print("| iterations | gap, 400 pretraining | gap, 80 (the same changes) | 400 - 80 | n |")
     print("|---|---|---|---|---|")
     for lo, hi in ((0, 30), (0, 100), (90, 100)):
-        a = gap(RUNS[400], lo, hi)
-        b = gap(RUNS[80], lo, hi).loc[a.index]
+        w = df[(df["iteration"] >= lo) & (df["iteration"] < hi)]
+        s = stats.change_scores(w).pivot_table(index="change", columns="method", values="score")
+        a = (s["proposed"] - s["pretrained"]).dropna()  # the 400 run's 6 changes
+        b = (s["proposed@p80"] - s["pretrained@p80"]).loc[a.index]
         print(f"| {lo}-{hi - 1} | {ms(a)} | {ms(b)} | {ms(a - b)} | {len(a)} |")
 
 
