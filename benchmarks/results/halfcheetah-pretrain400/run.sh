@@ -14,8 +14,7 @@ mkdir -p $W
     --changes 6 --seeds 1 --iterations 100 --pretrain-iterations 400 --lr-grid none --no-latency \
     --out $W/halfcheetah ) > $W/log-halfcheetah.txt 2>&1
 N=benchmarks/results/halfcheetah-pretrain400
-mkdir -p $N/halfcheetah && cp $W/halfcheetah/{fig10.png,manifest.json,summary.json,tables.md} $N/halfcheetah/
-gzip -9 -n -c $W/halfcheetah/runs.csv > $N/halfcheetah/runs.csv.gz; optipng -quiet -o2 -strip all $N/halfcheetah/fig10.png
+bash benchmarks/keep_suite.sh $W/halfcheetah $N/halfcheetah  # inline when it ran; the same files
 cp $W/log-halfcheetah.txt $N/
 A=benchmarks/results/halfcheetah-adapt100/halfcheetah
 for R in "--to-iteration 30" "--to-iteration 100" "--from-iteration 90"; do

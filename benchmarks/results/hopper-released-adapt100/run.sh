@@ -17,8 +17,7 @@ mkdir -p $W
     --changes 20 --seeds 1 --iterations 100 --pretrain-iterations 80 --lr-grid none --no-latency \
     --out $W/hopper-released ) > $W/log-hopper-released.txt 2>&1
 N=benchmarks/results/hopper-released-adapt100
-mkdir -p $N/hopper-released && cp $W/hopper-released/{fig10.png,manifest.json,summary.json,tables.md} $N/hopper-released/
-gzip -9 -n -c $W/hopper-released/runs.csv > $N/hopper-released/runs.csv.gz; optipng -quiet -o2 -strip all $N/hopper-released/fig10.png
+bash benchmarks/keep_suite.sh $W/hopper-released $N/hopper-released  # inline when it ran; the same files
 cp $W/log-hopper-released.txt $N/
 S12=benchmarks/results/mujoco-cpu-20changes/ablation-public-code-hopper/hopper-released-iwinv0
 for L in 30 100; do

@@ -13,8 +13,7 @@ mkdir -p $W
     --changes 10 --seeds 1 --iterations 30 --pretrain-iterations 80 --lr-grid none --no-latency \
     --out $W/halfcheetah ) > $W/log-halfcheetah.txt 2>&1
 D=benchmarks/results/mujoco-cpu-20changes; N=$D/halfcheetah-paper-iw
-mkdir -p $N/halfcheetah && cp $W/halfcheetah/{fig10.png,manifest.json,summary.json,tables.md} $N/halfcheetah/
-gzip -9 -n -c $W/halfcheetah/runs.csv > $N/halfcheetah/runs.csv.gz; optipng -quiet -o2 -strip all $N/halfcheetah/fig10.png
+bash benchmarks/keep_suite.sh $W/halfcheetah $N/halfcheetah  # inline when it ran; the same files
 cp $W/log-halfcheetah.txt $N/
 # paired by change, beside session 13's four methods (@s13: its folder, both profiles)
 .venv/bin/python benchmarks/paired.py $W/halfcheetah --profile paper --also $D/mujoco/halfcheetah@s13 \
