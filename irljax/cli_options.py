@@ -83,7 +83,9 @@ def add_protocol_options(p: argparse.ArgumentParser, changes_help: str) -> argpa
         default=[],
         metavar="KEY=VALUE",
         help="set an environment parameter for every change and profile, e.g. "
-        "--env-set released_reward=1 (hopper) --env-set ctrl_cost=0.1 (keys: EnvParams fields)",
+        "--env-set released_reward=1 (hopper) --env-set ctrl_cost=0.1 (keys: EnvParams fields); "
+        "prev.KEY / new.KEY set one side of every change, e.g. --env-set prev.v_goal=1.0 "
+        "--env-set new.v_goal=0.4 (the authors' HalfCheetah demo)",
     )
     g.add_argument(
         "--config",

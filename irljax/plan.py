@@ -166,16 +166,49 @@ def require_on_policy(values: dict, what: str) -> None:
         raise ValueError(f"{what} must be on-policy from a fresh init; got {bad}")
 
 
-def env_with_overrides(params, overrides: dict):
-    """Replace fields of (batched) env params by constants; clear error for unknown ones."""
+#: ``--env-set prev.K=V`` / ``new.K=V``: K on one side of a change only (M_{t-1} / M_t).
+CHANGE_SIDES = ("prev", "new")
+
+
+def env_with_overrides(params, overrides: dict, side: str | None = None):
+    """Replace fields of (batched) env params by constants; clear error for unknown ones.
+
+    A plain key ``K`` sets K on both environments of a change; ``prev.K`` / ``new.K``
+    only on M_{t-1} / M_t, applied when ``side`` is ``"prev"`` / ``"new"`` (a fixed
+    change, e.g. the authors' HalfCheetah demo's ``prev.v_goal=1.0 new.v_goal=0.4``);
+    with ``side=None`` the prefixed keys are checked, not applied."""
     fields = {f.name for f in dataclasses.fields(params)}
-    bad = sorted(set(overrides) - fields)
+    bad_side = sorted(k for k in overrides if "." in k and k.split(".", 1)[0] not in CHANGE_SIDES)
+    if bad_side:
+        raise ValueError(
+            f"env override(s) {bad_side}: a prefix must be one of {', '.join(CHANGE_SIDES)} "
+            "(prev.K: M_{t-1} only, new.K: M_t only)"
+        )
+    bad = sorted({k.split(".", 1)[-1] for k in overrides} - fields)
     if bad:
         raise ValueError(
             f"env override(s) {bad} are not fields of {type(params).__name__}; valid: "
             f"{', '.join(sorted(fields))}"
         )
-    return params.replace(**{k: jnp.full_like(getattr(params, k), v) for k, v in overrides.items()})
+    apply = {k: v for k, v in overrides.items() if "." not in k}
+    if side is not None:
+        if side not in CHANGE_SIDES:
+            raise ValueError(f"side {side!r}: expected one of {CHANGE_SIDES}")
+        apply.update(
+            {k[len(side) + 1 :]: v for k, v in overrides.items() if k.startswith(side + ".")}
+        )
+    return params.replace(**{k: jnp.full_like(getattr(params, k), v) for k, v in apply.items()})
+
+
+def require_no_sides(overrides: dict, what: str) -> None:
+    """``prev.K`` / ``new.K`` overrides name one change's two sides: a clear error where
+    there is no single change (``what``: e.g. "a sequence")."""
+    sided = sorted(k for k in overrides if "." in k)
+    if sided:
+        raise ValueError(
+            f"env override(s) {sided} set one side of a change; {what} has no single "
+            "change M_{t-1} -> M_t (use plain KEY=VALUE)"
+        )
 
 
 def auto_chunk_size(suite: Suite, n_devices: int, platform: str, n_runs: int | None = None) -> int:
@@ -210,14 +243,15 @@ def change_params(suite: Suite):
 def profile_change_params(suite: Suite, env_overrides: dict | None = None):
     """(prev, new) EnvParams batched [profiles * changes] (profile-major), each with its
     profile's env overrides (goal test, control cost), then ``env_overrides`` (the
-    user's, for every profile)."""
+    user's, for every profile; ``prev.K`` / ``new.K`` on one side only:
+    :func:`env_with_overrides`)."""
     prev, new = change_params(suite)
     outs = ([], [])
     for pname in suite.profiles:
         ov = P.env_overrides(P.get_profile(pname, suite.suite_kind), suite.name)
         ov.update(env_overrides or {})
-        outs[0].append(env_with_overrides(prev, ov))
-        outs[1].append(env_with_overrides(new, ov))
+        outs[0].append(env_with_overrides(prev, ov, side="prev"))
+        outs[1].append(env_with_overrides(new, ov, side="new"))
     cat = lambda trees: jax.tree.map(lambda *xs: jnp.concatenate(xs), *trees)  # noqa: E731
     return cat(outs[0]), cat(outs[1])
 

@@ -142,6 +142,7 @@ def plan_sequence(
     env_overrides = dict(env_overrides or {})
     config_overrides = dict(config_overrides or {})
     if env_overrides:
+        PL.require_no_sides(env_overrides, "a sequence")
         PL.env_with_overrides(make_env(suite.env).default_params(), env_overrides)
     cfg = PL.train_config(suite, method_overrides=method_overrides, **config_overrides)
     if "target_eval_iterations" not in config_overrides and spec.kind == "stream":

@@ -5,6 +5,7 @@ import dataclasses
 
 import jax
 import numpy as np
+import pytest
 
 from irljax import sweep
 from irljax.plan import method_table, train_config
@@ -146,3 +147,30 @@ def test_pretrain_final_by_profile_is_the_overall_rule_per_profile():
     # left out, not reported as None or NaN
     only = pretrain_final_by_profile(["a", "b"], changes, curves, rows=[1, 4])
     assert only == {"b": float(curves[4, -10:].mean())}
+
+
+def test_env_set_sides_fix_one_side_of_every_change():
+    """``prev.K`` / ``new.K`` set K on M_{t-1} / M_t only (a fixed change such as the
+    authors' HalfCheetah demo's v_goal 1.0 -> 0.4); a plain key sets both; a sequence
+    (no single change) refuses the prefixed form."""
+    import numpy as np
+
+    from irljax.plan import profile_change_params, require_no_sides
+    from irljax.suites import get_suite
+
+    suite = get_suite("nav-I", changes=3, seeds=1)
+    prev0, new0 = profile_change_params(suite)
+    prev, new = profile_change_params(
+        suite, {"prev.square_goal_test": 1.0, "new.square_goal_test": 0.0}
+    )
+    assert np.all(np.asarray(prev.square_goal_test) == 1.0) and np.all(
+        np.asarray(new.square_goal_test) == 0.0
+    )
+    # the other fields keep the sampled change
+    np.testing.assert_array_equal(np.asarray(prev.goal), np.asarray(prev0.goal))
+    np.testing.assert_array_equal(np.asarray(new.goal), np.asarray(new0.goal))
+    _, both = profile_change_params(suite, {"square_goal_test": 1.0, "new.square_goal_test": 0.0})
+    assert np.all(np.asarray(both.square_goal_test) == 0.0)  # the sided key wins on its side
+    with pytest.raises(ValueError, match="no single change"):
+        require_no_sides({"prev.square_goal_test": 1.0}, "a sequence")
+    require_no_sides({"square_goal_test": 1.0}, "a sequence")

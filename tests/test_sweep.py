@@ -276,6 +276,8 @@ def test_sharded_over_4_cpu_devices_equals_unsharded(tmp_path):
         (["bench", "--config", "hidden=64"], "hidden must be"),
         (["bench", "--config", "learner=sgd"], "unknown learner"),
         (["bench", "--env-set", "goal_size=2"], "not fields of PointParams"),
+        (["bench", "--env-set", "old.square_goal_test=1"], "a prefix must be one of prev, new"),
+        (["bench", "--env-set", "new.goal_size=2"], "not fields of PointParams"),
         (["bench", "--changes", "100000000"], "host memory"),
     ],
 )
