@@ -11,4 +11,8 @@ src=$1 dest=$2
 mkdir -p "$dest"
 cp "$src"/{fig10.png,manifest.json,summary.json,tables.md} "$dest"/
 gzip -9 -n -c "$src/runs.csv" > "$dest/runs.csv.gz"
-optipng -quiet -o2 -strip all "$dest/fig10.png"
+if command -v optipng >/dev/null; then
+  optipng -quiet -o2 -strip all "$dest/fig10.png"
+else
+  echo "keep_suite.sh: optipng not found (apt-get install optipng): $dest/fig10.png kept as rendered" >&2
+fi
