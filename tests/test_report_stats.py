@@ -78,3 +78,19 @@ def test_verdict_of_a_difference_that_prints_as_zero_is_a_tie():
     assert verdict(0.3, 0.0) == "holds" and verdict(-0.3, 0.0) == "fails"  # one change
     assert verdict(0.3, 0.1) == "holds" and verdict(0.1, 0.1) == "tie"
     assert verdict(float("nan"), 0.1) == "-"
+
+
+def test_window_scores_average_only_the_window():
+    """Iterations lo..hi-1 per run, seed-mean per change: a run rising by 1 an iteration
+    scores the mean of its window's iterations; hi None runs to the end."""
+    rows = [
+        dict(profile="paper", suite="nav-I", method=m, change=c, seed=s, iteration=i,
+             avg_return=float(i + 10 * c + (5 if m == "a" else 0)), behaviour_return=0.0,
+             finite=True, diverged_run=False)
+        for m in ("a", "b") for c in (0, 1) for s in (0, 1) for i in range(10)
+    ]  # fmt: skip
+    df = pd.DataFrame(rows)
+    w = stats.window_scores(df, 2, 5)  # iterations 2, 3, 4: mean 3
+    assert w.loc[0, "b"] == pytest.approx(3.0) and w.loc[1, "a"] == pytest.approx(18.0)
+    assert stats.window_scores(df, 8).loc[0, "b"] == pytest.approx(8.5)
+    assert stats.window_scores(df).loc[1, "b"] == pytest.approx(14.5)

@@ -97,6 +97,16 @@ def change_scores(df: pd.DataFrame, runs: pd.DataFrame | None = None) -> pd.Data
     )
 
 
+def window_scores(df: pd.DataFrame, lo: int = 0, hi: int | None = None) -> pd.DataFrame:
+    """[change x method] :func:`change_scores` scores over iterations ``lo .. hi - 1``
+    (``hi`` None: to the end), as ``benchmarks/paired.py --from-iteration / --to-iteration``
+    scores a window."""
+    w = df[df["iteration"] >= lo]
+    if hi is not None:
+        w = w[w["iteration"] < hi]
+    return change_scores(w).pivot_table(index="change", columns="method", values="score")
+
+
 def cell_stats(df: pd.DataFrame) -> pd.DataFrame:
     """Table cells, indexed (profile, suite, method): mean, se of the score over changes;
     b_mean, b_se of the behaviour batch's return; behaviour_differs (any iteration whose

@@ -41,8 +41,7 @@ def main() -> None:
           "| ours, 80 (10 pretrainings) | the authors' demo (2000) |")  # fmt: skip
     print("|---|---|---|---|---|---|")
     for lo, hi in WINDOWS:
-        w = df[(df["iteration"] >= lo) & (df["iteration"] < hi)]
-        s = stats.change_scores(w).pivot_table(index="change", columns="method", values="score")
+        s = stats.window_scores(df, lo, hi)
         d = demo[(demo["iteration"] >= lo) & (demo["iteration"] < hi)]
         d = d.groupby("method")["return"].mean()
         rows = {

@@ -26,8 +26,7 @@ def main() -> None:
     print("| iterations | gap, 400 pretraining | gap, 80 (the same changes) | 400 - 80 | n |")
     print("|---|---|---|---|---|")
     for lo, hi in ((0, 30), (0, 100), (90, 100)):
-        w = df[(df["iteration"] >= lo) & (df["iteration"] < hi)]
-        s = stats.change_scores(w).pivot_table(index="change", columns="method", values="score")
+        s = stats.window_scores(df, lo, hi)
         a = (s["proposed"] - s["pretrained"]).dropna()  # the 400 run's 6 changes
         b = (s["proposed@p80"] - s["pretrained@p80"]).loc[a.index]
         print(f"| {lo}-{hi - 1} | {ms(a)} | {ms(b)} | {ms(a - b)} | {len(a)} |")
