@@ -131,7 +131,7 @@ def write_report(
     paths = figures.write_figures(curves, summaries, out_dir)
 
     known = {s for g in GROUPS.values() for s in g}
-    other = sorted(set(df["suite"]) - known)
+    other = sorted(set(df["suite"].unique()) - known)
     body = [tables.header(root, df, summaries), ""]
     if also:
         body += [tables.sources_lines(merged), ""]

@@ -119,7 +119,7 @@ def best_keys(values: dict, lower: bool = False) -> set:
 def profiles_in(df_or_cells) -> list[str]:
     """Profiles present, in the order of paper.PROFILES, unknown ones after (sorted)."""
     if isinstance(df_or_cells, pd.DataFrame) and "profile" in df_or_cells:
-        found = set(df_or_cells["profile"])
+        found = set(df_or_cells["profile"].unique())
     else:
         found = set(df_or_cells.index.get_level_values("profile"))
     return [p for p in PROFILES if p in found] + sorted(found - set(PROFILES))
@@ -337,7 +337,7 @@ def score_sections(
     the variants) whose methods exist, one block per profile; ``summaries`` (by suite)
     name a pretraining shorter than the profile's in the reduced-configuration note."""
     config = stats.configuration(df)
-    present = set(df["suite"])
+    present = set(df["suite"].unique())
     out = {}
     for key, title, group, methods, labels, note in TABLES:
         suites = {
@@ -403,7 +403,8 @@ def table2(df: pd.DataFrame, summaries: dict[str, dict], curves: dict) -> str | 
 def final_table(df: pd.DataFrame, suites: dict[str, str], last: int = 10) -> str | None:
     """Not in the paper: the mean return of the LAST ``last`` iterations (where each
     method ends up), every base method present, mean +- s.e. over changes, per profile."""
-    suites = {s: c for s, c in suites.items() if s in set(df["suite"])}
+    present = set(df["suite"].unique())  # once: a set of every row's name costs seconds
+    suites = {s: c for s, c in suites.items() if s in present}
     if not suites:
         return None
     j = df.groupby("suite")["iteration"].transform("max")
@@ -511,7 +512,7 @@ def merge_summaries(df: pd.DataFrame, per_folder: list[dict]) -> dict[str, dict]
     seconds, lists their devices and sessions; its rates are the first folder's, its
     pretraining length the first folder's that pretrained."""
     out: dict[str, dict] = {}
-    for suite in sorted(set(df["suite"])):
+    for suite in sorted(set(df["suite"].unique())):
         held = [sm[suite] for sm in per_folder if suite in sm]
         if not held:
             continue
