@@ -456,11 +456,82 @@ def tidy_frame(plan, gathered):
 CSV_FLOAT_FORMAT = "%.7g"
 
 
+def _csv_column(values: np.ndarray, float_format: str) -> tuple[str, list] | None:
+    """(format code, Python values) of one numeric or boolean column for
+    :func:`write_csv`, each value printing as ``DataFrame.to_csv`` prints it; None for
+    another kind."""
+    kind = values.dtype.kind
+    if kind == "f":
+        if np.isnan(values).any():  # to_csv writes NaN as an empty field
+            return "%s", ["" if v != v else float_format % v for v in values.tolist()]
+        return float_format, values.tolist()
+    if kind in "biu" and values.size:
+        lo, hi = int(values.min()), int(values.max())
+        if 0 <= lo and hi < 1 << 16:  # small counts (iteration, seed, flags): a lookup
+            table = np.asarray([str(v) for v in np.arange(hi + 1).astype(values.dtype)], object)
+            return "%s", table[values.astype(np.intp)].tolist()
+        return "%s", values.tolist()
+    return None
+
+
+def write_csv(
+    df, path: pathlib.Path, float_format: str = CSV_FLOAT_FORMAT, block: int = 200_000
+) -> None:
+    """``df.to_csv(path, index=False, float_format=float_format)``, the same bytes, about
+    three times faster on a sweep's runs table (a million rows: seconds that every
+    ``bench`` paid once per suite): each column is turned into Python values at once and
+    a ``block`` of rows printed by one ``%`` format. A frame it cannot print exactly so
+    (a text field that needs quoting, an empty one, another column type) goes through
+    pandas."""
+    import pandas as pd
+
+    cols, text_cols = list(df.columns), []
+    if len(cols) < 2 or any(
+        not isinstance(c, str) or not c or any(ch in c for ch in ',"\r\n') for c in cols
+    ):  # a one-column row of an empty field, a header that needs quoting
+        return df.to_csv(path, index=False, float_format=float_format)
+    for c in cols:
+        dtype = df[c].dtype
+        if not (isinstance(dtype, np.dtype) and dtype.kind in "fbiu"):
+            if not pd.api.types.is_string_dtype(dtype):  # nullable ints, dates, ...
+                return df.to_csv(path, index=False, float_format=float_format)
+            text_cols.append(c)
+    codes_of = {}  # a text column as (codes, its distinct values): few distinct, many rows
+    for c in text_cols:
+        codes, uniques = pd.factorize(df[c])
+        uniques = np.asarray(uniques, dtype=object)
+        bad = (codes < 0).any() or any(
+            type(u) is not str or not u or any(ch in u for ch in ',"\r\n') for u in uniques
+        )
+        if bad:
+            return df.to_csv(path, index=False, float_format=float_format)
+        codes_of[c] = (codes, uniques)
+    n, w, nl = len(df), len(cols), os.linesep
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        f.write(",".join(cols) + nl)
+        for a in range(0, n, block):
+            b = min(n, a + block)
+            vals: list = [None] * ((b - a) * w)
+            fmt = []
+            for j, c in enumerate(cols):
+                if c in codes_of:
+                    codes, uniques = codes_of[c]
+                    code, vs = "%s", uniques[codes[a:b]].tolist()
+                else:
+                    got = _csv_column(df[c].to_numpy()[a:b], float_format)
+                    if got is None:  # not reached for the kinds checked above
+                        raise TypeError(f"column {c!r} of dtype {df[c].dtype}")
+                    code, vs = got
+                fmt.append(code)
+                vals[j::w] = vs
+            f.write(((",".join(fmt) + nl) * (b - a)) % tuple(vals))
+
+
 def write_tidy(path: pathlib.Path, plan, gathered) -> None:
     """runs.csv (and runs.parquet where pyarrow is installed), written atomically."""
     df = tidy_frame(plan, gathered)
     tmp = path.with_suffix(".tmp")
-    df.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT)
+    write_csv(df, tmp)
     os.replace(tmp, path)
     try:
         import pyarrow  # noqa: F401

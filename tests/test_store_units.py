@@ -318,6 +318,63 @@ def test_write_tidy_csv_keeps_four_decimals_above_100(tmp_path):
     np.testing.assert_allclose(csv["avg_return"], gathered["avg_return"].ravel(), rtol=0, atol=1e-4)
 
 
+def _to_csv_bytes(df, path):
+    df.to_csv(path, index=False, float_format=S.CSV_FLOAT_FORMAT)
+    return path.read_bytes()
+
+
+def test_write_csv_prints_the_bytes_pandas_prints(tmp_path):
+    """store.write_csv (the fast runs.csv writer) against DataFrame.to_csv, byte for
+    byte: NaN (an empty field), infinities, -0, large and tiny floats, float32 and
+    float64, negative and large ints, small counts, booleans, text; rows beyond one
+    block; and the frames it hands to pandas (text that needs quoting, an empty field,
+    missing text, nullable ints, one column, an empty frame)."""
+    rng = np.random.default_rng(3)
+    n = 1_003
+    f32 = (rng.normal(0, 1, n) * 10.0 ** rng.integers(-9, 12, n)).astype(np.float32)
+    f32[:8] = [np.nan, np.inf, -np.inf, -0.0, 0.0, 1e-5, 123456789.0, -127.94321]
+    df = pd.DataFrame({
+        "suite": "nav-I",
+        "method": np.where(rng.random(n) < 0.5, "iw@lr=0.02", "proposed"),
+        "change": rng.integers(0, 20, n),
+        "neg": rng.integers(-(10**12), 10**12, n),
+        "iteration": np.arange(n) % 500,
+        "ret": f32,
+        "f64": rng.normal(0, 1e3, n),
+        "nan64": np.where(rng.random(n) < 0.1, np.nan, rng.normal(size=n)),
+        "behaviour": rng.integers(0, 2, n).astype(np.int8),
+        "finite": rng.random(n) < 0.9,
+        "u8": rng.integers(0, 255, n).astype(np.uint8),
+    })  # fmt: skip
+    want = _to_csv_bytes(df, tmp_path / "b.csv")
+    for block in (100, 10_000):  # rows in several blocks, and in one
+        assert S.write_csv(df, tmp_path / "a.csv", block=block) is None
+        assert (tmp_path / "a.csv").read_bytes() == want
+    odd = [
+        df.assign(method=np.where(df["change"] < 3, "a,b", "x")),  # quoting
+        df.assign(method=np.where(df["change"] < 3, 'say "x"', "x")),
+        df.assign(method=np.where(df["change"] < 3, "", "x")),  # an empty field
+        df.assign(method=np.where(df["change"] < 3, None, "x")),  # missing text
+        df.assign(change=pd.array(df["change"], dtype="Int64")),  # nullable ints
+        df[["ret"]],  # one column: a NaN row prints as ""
+        df.iloc[:0],  # the header alone
+        df.rename(columns={"ret": "r,et"}),
+    ]
+    for i, d in enumerate(odd):
+        S.write_csv(d, tmp_path / f"odd{i}.csv")
+        assert (tmp_path / f"odd{i}.csv").read_bytes() == _to_csv_bytes(d, tmp_path / "b.csv"), i
+
+
+def test_write_tidy_csv_is_what_pandas_writes(tmp_path):
+    plan, gathered, R, J = _plan()
+    gathered = dict(
+        gathered, avg_return=np.where(gathered["finite"], gathered["avg_return"], np.nan)
+    )
+    S.write_tidy(tmp_path / "runs.csv", plan, gathered)
+    want = _to_csv_bytes(S.tidy_frame(plan, gathered), tmp_path / "pandas.csv")
+    assert (tmp_path / "runs.csv").read_bytes() == want
+
+
 def test_write_json_atomic(tmp_path):
     S.write_json(tmp_path / "s.json", {"a": [1, 2]})
     assert json.loads((tmp_path / "s.json").read_text()) == {"a": [1, 2]}
