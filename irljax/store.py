@@ -37,8 +37,6 @@ def code_version() -> str:
     """irljax version + a hash of the sources that shape results: the library's
     training modules and the environments, parsed (comments and formatting do not
     count), excluding the report and the command line."""
-    import ast
-
     h = hashlib.sha256()
     root = pathlib.Path(__file__).resolve().parent.parent
     for pkg in ("irljax", "envs"):
@@ -48,11 +46,25 @@ def code_version() -> str:
                 continue
             if f.suffix == ".py":
                 h.update(rel.encode())
-                h.update(ast.dump(ast.parse(f.read_text())).encode())
+                h.update(_parsed(f))
             elif f.suffix == ".xml":
                 h.update(rel.encode())
                 h.update(f.read_bytes())
     return f"{irljax.__version__}+{h.hexdigest()[:12]}"
+
+
+# source bytes -> their parsed form, as code_version hashes it: a bench computes the
+# version once per suite's manifest and parsing every module took 0.2-0.3 s each time
+_PARSED: dict[bytes, bytes] = {}
+
+
+def _parsed(path: pathlib.Path) -> bytes:
+    import ast
+
+    key = hashlib.sha256(path.read_bytes()).digest()
+    if key not in _PARSED:
+        _PARSED[key] = ast.dump(ast.parse(path.read_text())).encode()
+    return _PARSED[key]
 
 
 # The distributions whose versions shape a run's floats (MuJoCo's model compiler and
