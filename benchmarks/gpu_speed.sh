@@ -20,8 +20,9 @@
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
 # per-suite rows (summary.json: wall, pretraining, adaptation compute, the host's seconds in
 # argument building, dispatch, fetches and checkpoint writes) and the pass's own
-# wall are appended to $OUT/passes.csv, and the small files (tables.md, summary.json,
-# manifest.json of every suite) are packed into $OUT/speed.tar.gz.
+# wall are appended to $OUT/passes.csv, the pass's timing.json (its wall by phase) to the
+# log, and the small files (tables.md, timing.json, summary.json, manifest.json of every
+# suite) are packed into $OUT/speed.tar.gz.
 # BENCH_ARGS: more `irljax bench` options (a CPU dry run: "--changes 1 --seeds 1
 # --iterations 2 --pretrain-iterations 2 --methods random,proposed --lr-grid none").
 # PY: the interpreter (default python3).
@@ -77,6 +78,9 @@ for p in $PASSES; do
   wall=$(($(date +%s) - s))
   tail -2 "$W/$p.log" | tee -a "$LOG"
   echo "[$p] rc=$rc wall ${wall}s" | tee -a "$LOG"
+  # the pass's own split of its wall (irljax bench's timing.json: imports, init, prepare,
+  # compile_ahead, each suite and its writes, the report's load / tables / figures)
+  [ -f "$W/$p/timing.json" ] && echo "[$p] timing $(tr -s ' \n' ' ' <"$W/$p/timing.json")" | tee -a "$LOG"
   $PY - "$W/$p" "$p" "$wall" "$rc" >>"$CSV" <<'EOF'
 import json, pathlib, sys
 root, name, wall, rc = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]

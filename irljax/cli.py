@@ -20,6 +20,7 @@ import argparse
 import dataclasses
 import pathlib
 import sys
+import time
 
 from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-exported)
     ALSO_HELP,
@@ -31,6 +32,7 @@ from irljax.cli_options import (  # noqa: F401  (_kv, _literal, _positive: re-ex
     add_protocol_options,
 )
 
+_IMPORTED = time.time()  # the fallback of _process_start
 DEFAULT_NAV = "nav-I,nav-II,nav-III"
 # `bench --scale quick` (the default without an accelerator; `make bench-quick`): minutes
 # on a 2-core CPU. An option given on the command line wins over these.
@@ -239,7 +241,10 @@ def _compilation_cache() -> None:
     """Persistent XLA compilation cache, on by default: a rerun of the same sweep skips
     its compiles. Folder: $IRLJAX_CACHE_DIR, else $XDG_CACHE_HOME/irljax/jax, else
     ~/.cache/irljax/jax; IRLJAX_NO_CACHE=1 turns it off. JAX's own
-    JAX_COMPILATION_CACHE_DIR, when set, wins."""
+    JAX_COMPILATION_CACHE_DIR, when set, wins. Every compile is kept, the small ones
+    too: a navigation bench runs some 50 eager operations outside its programs (drawing
+    the changes, the run keys), each its own XLA compile of 10-500 ms that a warm cache
+    otherwise paid again every time (2.6 s of a 2-core CPU's 4.2 s of planning)."""
     import os
 
     if os.environ.get("IRLJAX_NO_CACHE") or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
@@ -253,10 +258,10 @@ def _compilation_cache() -> None:
     except OSError:
         return  # an unwritable home: run without a cache
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
-def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None):
+def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None, timings=None):
     from irljax.sweep import run_suite, run_suites
 
     common = dict(
@@ -269,6 +274,8 @@ def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None):
         env_overrides=env_ov,
         compile_workers=args.compile_workers,
     )
+    if timings is not None:
+        return run_suites(suites, outs, fuse=not args.no_fuse, timings=timings, **common)
     if len(suites) == 1:
         return [run_suite(suites[0], outs[0], **common)]
     return run_suites(suites, outs, fuse=not args.no_fuse, **common)
@@ -301,16 +308,61 @@ def _bench_scale(args):
     return argparse.Namespace(**values), scale
 
 
+def _process_start() -> float:
+    """When this process started (``time.time()`` scale): from /proc (10 ms ticks), else
+    when this module was imported (after the interpreter and JAX started)."""
+    import os
+
+    try:
+        with open("/proc/self/stat") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return time.time() - (uptime - ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError, AttributeError):
+        return _IMPORTED
+
+
+TIMING_FILE = "timing.json"
+
+
+def _write_timing(root: pathlib.Path, phases: dict[str, float], start: float, quiet: bool):
+    """``timing.json`` in the results root: wall seconds of each phase of this ``bench``
+    (see :func:`cmd_bench`), ``other`` (what no phase covers: the steps between them),
+    and ``total`` (process start to now); and one line of it on stdout unless ``quiet``."""
+    import json
+
+    total = time.time() - start
+    out = {k: round(max(v, 0.0), 3) for k, v in phases.items()}
+    out["other"] = round(max(total - sum(out.values()), 0.0), 3)
+    out["total"] = round(total, 3)
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = root / (TIMING_FILE + ".tmp")
+    tmp.write_text(json.dumps(out, indent=1) + "\n")
+    tmp.replace(root / TIMING_FILE)
+    if not quiet:
+        print("[bench] seconds: " + ", ".join(f"{k} {v:.1f}" for k, v in out.items()), flush=True)
+
+
 def cmd_bench(args) -> int:
+    """Run the suites and write the report. Writes ``timing.json`` into the results root
+    (:func:`_write_timing`): ``imports`` (process start to here: the interpreter, JAX,
+    irljax), ``init`` (the options read, the JAX backend started), ``validate``, the
+    sweep's phases (:func:`irljax.sweep.run_suites`: ``prepare``, ``compile_ahead``,
+    ``suite NAME``, ``write NAME``), ``report import`` and the report's phases
+    (:func:`irljax.report.write_report`)."""
+    start = _process_start()
+    phases = {"imports": time.time() - start}
+    t = time.time()
     names = _suite_names(list(_names(args.suites)))
     suites = [_suite_from_args(n, args) for n in names]  # bad input fails here, at once
     method_ov, config_ov = _overrides(args)
     # before anything touches a JAX backend
     _maybe_distributed(args)
     args, scale = _bench_scale(args)
-    if scale == "quick":
-        import jax
+    import jax
 
+    if scale == "quick":
         suites = [_suite_from_args(n, args) for n in names]
         if jax.process_index() == 0:  # also under --quiet: the run is not the paper's
             print(
@@ -321,15 +373,24 @@ def cmd_bench(args) -> int:
                 file=sys.stderr,
                 flush=True,
             )
+    jax.devices()  # the backend starts here, not inside the first phase that needs it
+    phases["init"] = time.time() - t
+    t = time.time()
     _validate(suites, method_ov, config_ov, out=args.out)
     env_ov = _env_overrides(args, suites)
+    phases["validate"] = time.time() - t
     root = pathlib.Path(args.out)
-    _run_all(args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov)
+    _run_all(
+        args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov, None, phases
+    )
     if not _reports_here():
         return 0
+    t = time.time()
     from irljax.report import write_report
 
-    paths = write_report(root)
+    phases["report import"] = time.time() - t
+    paths = write_report(root, timings=phases)
+    _write_timing(root, phases, start, args.quiet)
     print(f"results in {root}: " + ", ".join(str(p) for p in paths.values()))
     return 0
 

@@ -392,6 +392,7 @@ def run_suites(
     devices=None,
     env_overrides: dict[str, float] | None = None,
     compile_workers: int | None = None,
+    timings: dict[str, float] | None = None,
 ) -> list[SuiteResult]:
     """Run (or resume) several suites, ``suites[i]`` into ``outs[i]`` (the options as in
     :func:`run_suite`, for every suite). Suites whose programs agree in everything static
@@ -403,7 +404,15 @@ def run_suites(
 
     ``compile_workers``: threads that compile the programs side by side before their
     first call (:mod:`irljax.precompile`; None = one per program up to the cores, 0 =
-    lazily at the first call, one after another)."""
+    lazily at the first call, one after another).
+
+    ``timings`` (a dict), if given, gets the wall seconds of the sweep's phases:
+    ``prepare`` (planning, manifests, env params), ``compile_ahead`` (building the
+    programs and compiling them ahead) and per suite ``suite NAME`` (pretraining,
+    adaptation, summary: what its ``wall_seconds`` counts, and the latency) and ``write
+    NAME`` (its summary.json, runs.csv and runs.parquet)."""
+    timings = {} if timings is None else timings
+    t0 = time.time()
     if len(suites) != len(outs):
         raise ValueError(f"{len(suites)} suites but {len(outs)} output folders")
     check_workers(compile_workers)  # before any folder is written
@@ -435,6 +444,8 @@ def run_suites(
         for g in groups:
             if g.message and jax.process_index() == 0:
                 print(g.message, flush=True)
+        t1 = time.time()
+        timings["prepare"] = t1 - t0
         results: list[SuiteResult | None] = [None] * len(ready)
         programs = [programs_for(ready[g.members[0]].plan, g.env) for g in groups]
         jobs = []
@@ -447,9 +458,12 @@ def run_suites(
         )
         del jobs  # the first chunks' device arguments
         compile_seconds = compiling.wait()
+        timings["compile_ahead"] = time.time() - t1
         for g, p in zip(groups, programs, strict=True):
             for i in g.members:
-                results[i] = _execute(ready[i], p, progress, measure_latency, compile_seconds)
+                results[i] = _execute(
+                    ready[i], p, progress, measure_latency, compile_seconds, timings
+                )
     return results
 
 
@@ -509,10 +523,11 @@ def _execute(
     progress: bool,
     measure_latency: bool,
     compile_seconds: float = 0.0,
+    timings: dict[str, float] | None = None,
 ):
     """Pretrain, adapt, summarise and write one planned suite through ``programs``
     (``compile_seconds``: the sweep's programs compiled ahead, :mod:`irljax.precompile`;
-    not part of this suite's wall)."""
+    not part of this suite's wall; ``timings``: as in :func:`run_suites`)."""
     plan = ready.plan
     if programs.env != ready.env:
         ready = ready.embedded(programs.env)
@@ -550,7 +565,15 @@ def _execute(
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(
                 programs.single, ready.new, theta_prev, plan
             )
+        t_write = time.time()
         _write_outputs(plan, gathered, summary)
+        if timings is not None:
+            name = plan.suite.name + plan.tag
+            for k, s in (
+                (f"suite {name}", t_write - t_start),
+                (f"write {name}", time.time() - t_write),
+            ):
+                timings[k] = timings.get(k, 0.0) + s
     if progress:
         print(
             f"[{plan.suite.name}] {plan.index['method'].size} runs, wall "

@@ -362,3 +362,35 @@ def test_lr_methods_pick_which_methods_the_lr_grid_runs():
     args = build_parser().parse_args(argv + ["--lr-grid", "0.005"])
     names = [v.label for v in variants(_suite_from_args("reacher-I", args))]
     assert names == ["pretrained", "proposed-ref", "pretrained@lr=0.005"]
+
+
+def test_bench_writes_its_phase_timing(tmp_path, monkeypatch, capsys):
+    """`irljax bench` writes timing.json into its results root: the wall seconds of
+    every phase (issue 13: where a GPU pass's wall goes beyond compiles and suites),
+    each non-negative, together no more than the total; the one line of it unless
+    --quiet. A resumed bench (nothing left to compute) writes it again."""
+    from irljax.cli import TIMING_FILE, main
+
+    monkeypatch.setenv("IRLJAX_NO_CACHE", "1")  # no process-wide cache folder from a test
+    out = tmp_path / "bench"
+    argv = ["bench", "--suites", "nav-I", "--profiles", "modern", "--changes", "1",
+            "--seeds", "1", "--iterations", "2", "--pretrain-iterations", "2",
+            "--batch-episodes", "2", "--methods", "random,pretrained", "--lr-grid", "none",
+            "--no-latency", "--out", str(out)]  # fmt: skip
+    expected = {
+        "imports", "init", "validate", "prepare", "compile_ahead", "suite nav-I",
+        "write nav-I", "report import", "report load", "report tables", "report figures",
+        "other", "total",
+    }  # fmt: skip
+    for quiet in (True, False):
+        assert main(argv + (["--quiet"] if quiet else [])) == 0
+        timing = json.loads((out / TIMING_FILE).read_text())
+        assert set(timing) == expected
+        assert all(isinstance(v, float) and v >= 0 for v in timing.values()), timing
+        parts = sum(v for k, v in timing.items() if k != "total")
+        assert parts <= timing["total"] + 0.01  # `other` is the rest, rounded
+        assert timing["total"] > 0
+        printed = [x for x in capsys.readouterr().out.splitlines() if "[bench] seconds:" in x]
+        assert len(printed) == (0 if quiet else 1)
+    assert "suite nav-I" in printed[0] and "total" in printed[0]
+    assert not list(out.glob("*.tmp"))

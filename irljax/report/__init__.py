@@ -106,6 +106,7 @@ def write_report(
     root: str | os.PathLike,
     out: str | os.PathLike | None = None,
     also: Sequence[tuple[pathlib.Path, str | None]] = (),
+    timings: dict[str, float] | None = None,
 ) -> dict[str, pathlib.Path]:
     """Write ``tables.md`` and the figures (PNG) for the results under ``root`` into
     ``out`` (default ``root``). Returns {"tables": path, "fig5": path, ...}; figures and
@@ -116,7 +117,15 @@ def write_report(
     merged in (:func:`irljax.report.load.load_merged`: e.g. a method run on its own);
     the report's header lists which folder each method came from and its overrides.
     A suite several folders hold counts the runs of all (``runs``, ``diverged``), adds
-    their wall seconds and lists their devices; its rates are the first folder's."""
+    their wall seconds and lists their devices; its rates are the first folder's.
+
+    ``timings`` (a dict), if given, gets the wall seconds of ``report load`` (reading
+    the runs and summaries), ``report tables`` (the statistics and tables.md) and
+    ``report figures``."""
+    import time
+
+    timings = {} if timings is None else timings
+    t0 = time.time()
     root = pathlib.Path(root)
     df, merged = load_merged(root, also, with_sources=True)
     summaries = load_summaries(root)
@@ -126,9 +135,12 @@ def write_report(
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"report output {out_dir} is a file, not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
+    t1 = time.time()
     curves = stats.seed_mean_curves(df)
     sections = build_tables(df, summaries, curves)
+    t2 = time.time()
     paths = figures.write_figures(curves, summaries, out_dir)
+    t3 = time.time()
 
     known = {s for g in GROUPS.values() for s in g}
     other = sorted(set(df["suite"].unique()) - known)
@@ -144,6 +156,9 @@ def write_report(
         body += [f"![{n}]({p.name})" for n, p in paths.items()]
     tpath = out_dir / "tables.md"
     _atomic_write_text(tpath, "\n".join(body).rstrip() + "\n")
+    timings["report load"] = t1 - t0
+    timings["report tables"] = t2 - t1 + time.time() - t3
+    timings["report figures"] = t3 - t2
     return {"tables": tpath, **paths}
 
 
