@@ -77,16 +77,18 @@ def build_tables(df, summaries: dict[str, dict] | None = None, curves=None) -> d
     paper's order (Table II right after Table I), then the comparisons."""
     summaries = summaries or {}
     df = stats.tidy(df)
-    cells = stats.cell_stats(df)
+    runs = stats.run_scores(df)  # once: each table below would recompute it
+    changes = stats.change_scores(df, runs)
+    cells = stats.cell_stats(df, runs)
     curves = stats.seed_mean_curves(df) if curves is None else curves
     out = tables.score_sections(df, cells, summaries)
     t2 = tables.table2(df, summaries, curves) if "table1" in out else None
     if t2:
         out = {"table1": out.pop("table1"), "table2": t2, **out}
     extra = {
-        "ordering": compare.ordering_section(df, cells),
-        "step_size": compare.step_size_section(df, cells, summaries),
-        "rliable": compare.rliable_section(df, cells),
+        "ordering": compare.ordering_section(df, cells, changes),
+        "step_size": compare.step_size_section(df, cells, summaries, changes),
+        "rliable": compare.rliable_section(df, cells, runs=runs),
     }
     out.update({k: v for k, v in extra.items() if v})
     for group, suites in GROUPS.items():

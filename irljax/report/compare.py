@@ -108,9 +108,11 @@ def ordering_block(
     return table + "\n\n" + "\n".join(lines)
 
 
-def ordering_section(df: pd.DataFrame, cells: pd.DataFrame) -> str | None:
+def ordering_section(
+    df: pd.DataFrame, cells: pd.DataFrame, changes: pd.DataFrame | None = None
+) -> str | None:
     """Does the paper's ordering hold, per profile and per column, for every group present."""
-    changes = stats.change_scores(df)
+    changes = stats.change_scores(df) if changes is None else changes
     blocks = []
     for p in profiles_in(cells):
         for group, suites in GROUPS.items():
@@ -206,8 +208,10 @@ def step_size_block(
     return text + ("\n\n" + "\n".join(lines) if lines else "")
 
 
-def step_size_section(df: pd.DataFrame, cells: pd.DataFrame, summaries: dict) -> str | None:
-    changes = stats.change_scores(df)
+def step_size_section(
+    df: pd.DataFrame, cells: pd.DataFrame, summaries: dict, changes: pd.DataFrame | None = None
+) -> str | None:
+    changes = stats.change_scores(df) if changes is None else changes
     blocks = [
         f"{profile_heading(p)}\n\n{b}"
         for p in profiles_in(cells)
@@ -236,9 +240,11 @@ def _with_ci(pt: float, lo: float, hi: float, by_change: list[np.ndarray]) -> st
     return f"{pt:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def rliable_section(df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0) -> str | None:
+def rliable_section(
+    df: pd.DataFrame, cells: pd.DataFrame, seed: int = 0, runs: pd.DataFrame | None = None
+) -> str | None:
     """IQM [95% CI] per method and suite, and P(Proposed > Pretrained), per profile."""
-    runs = stats.run_scores(df)
+    runs = stats.run_scores(df) if runs is None else runs
     blocks = []
     for p in profiles_in(cells):
         pc = cells.xs(p, level="profile")

@@ -107,13 +107,14 @@ def window_scores(df: pd.DataFrame, lo: int = 0, hi: int | None = None) -> pd.Da
     return change_scores(w).pivot_table(index="change", columns="method", values="score")
 
 
-def cell_stats(df: pd.DataFrame) -> pd.DataFrame:
+def cell_stats(df: pd.DataFrame, runs: pd.DataFrame | None = None) -> pd.DataFrame:
     """Table cells, indexed (profile, suite, method): mean, se of the score over changes;
     b_mean, b_se of the behaviour batch's return; behaviour_differs (any iteration whose
     behaviour return differs from the target's); n_changes, n_runs, n_diverged (runs
-    left out). A cell whose runs all diverged has mean NaN."""
+    left out). A cell whose runs all diverged has mean NaN. ``runs``: :func:`run_scores`
+    of ``df`` where the caller has it."""
     df = tidy(df)
-    runs = run_scores(df)
+    runs = run_scores(df) if runs is None else runs
     per_change = change_scores(df, runs).groupby(CELL_KEYS)
     differs = (
         (df["behaviour_return"] - df["avg_return"]).abs().gt(1e-9 * (1 + df["avg_return"].abs()))
@@ -145,15 +146,17 @@ def seed_mean_curves(df: pd.DataFrame) -> dict[tuple[str, str, str], np.ndarray]
     non-diverged seeds. Changes whose seeds all diverged are left out (0 rows possible)."""
     df = tidy(df)
     ok = df[~bad_run_mask(df)]
-    ok_groups = ok.groupby(CELL_KEYS)
+    # one groupby for every cell (a group's mean depends on its rows alone, in their
+    # order: the numbers of a groupby per cell), not a copy of each cell's rows
+    means = ok.groupby([*CELL_KEYS, "change", "iteration"], sort=True)["avg_return"].mean()
+    have = set(means.index.droplevel(["change", "iteration"]).unique())
     out = {}
-    for key, g in df.groupby(CELL_KEYS, sort=True):
-        J = int(g["iteration"].max()) + 1
-        if key not in ok_groups.groups:
+    for key, last in df.groupby(CELL_KEYS, sort=True)["iteration"].max().items():
+        J = int(last) + 1
+        if key not in have:
             out[key] = np.zeros((0, J))
             continue
-        sub = ok_groups.get_group(key)
-        table = sub.groupby(["change", "iteration"])["avg_return"].mean().unstack("iteration")
+        table = means.xs(key, level=CELL_KEYS).unstack("iteration")
         out[key] = table.reindex(columns=range(J)).to_numpy(dtype=float)
     return out
 
