@@ -2,13 +2,14 @@
 device (issue 13): writing the three suites' run tables (``store.write_tidy``:
 runs.csv, runs.parquet) and the report (``irljax.report.write_report``: tables.md and
 Figs. 5, 7, 8), on run tables of the paper's size (1700 runs per suite x 100 / 500 / 100
-iterations, one profile) with synthetic values, so that it runs in seconds on a CPU.
+iterations per profile) with synthetic values, so that it runs in seconds on a CPU.
 
-    python benchmarks/host_overhead.py SRC OUT [--repeats 3] [--json F]
+    python benchmarks/host_overhead.py SRC OUT [--profiles public-code] [--repeats 3] [--json F]
 
 SRC: a bench results root whose nav-I / nav-II / nav-III hold ``summary.json`` and
 ``manifest.json`` (e.g. benchmarks/results/speed/h200-2026-12-21/one-cold, the H200
-pass's), copied beside the synthetic tables so the report reads them as a sweep's.
+pass's; for --profiles paper,public-code,corrected,modern its four-cold folder), copied
+beside the synthetic tables so the report reads them as a sweep's.
 OUT: a scratch folder (replaced). Prints (and with --json writes) seconds per phase,
 the median over the repeats.
 """
@@ -52,15 +53,13 @@ def synthetic(plan, iterations: int, rng) -> dict[str, np.ndarray]:
     }
 
 
-def once(src: pathlib.Path, out: pathlib.Path) -> dict[str, float]:
+def once(src: pathlib.Path, out: pathlib.Path, profiles: tuple[str, ...]) -> dict[str, float]:
     from irljax.report import write_report
 
     shutil.rmtree(out, ignore_errors=True)
     times, rng = {}, np.random.default_rng(0)
     for name, iters in ITERATIONS.items():
-        suite = get_suite(
-            name, profiles=("public-code",), iterations=iters, pretrain_iterations=iters
-        )
+        suite = get_suite(name, profiles=profiles, iterations=iters, pretrain_iterations=iters)
         (out / name).mkdir(parents=True)
         for f in ("summary.json", "manifest.json"):
             shutil.copy(src / name / f, out / name / f)
@@ -84,6 +83,9 @@ def main() -> None:
     )
     ap.add_argument("src", type=pathlib.Path)
     ap.add_argument("out", type=pathlib.Path)
+    ap.add_argument(
+        "--profiles", default="public-code", help="comma-separated (default public-code)"
+    )
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=pathlib.Path)
     a = ap.parse_args()
@@ -93,9 +95,10 @@ def main() -> None:
                 ap.error(f"{a.src / name / f} is missing (SRC must be a bench results root)")
     if a.repeats < 1:
         ap.error("--repeats must be at least 1")
-    runs = [once(a.src, a.out) for _ in range(a.repeats)]
+    profiles = tuple(p for p in a.profiles.split(",") if p)
+    runs = [once(a.src, a.out, profiles) for _ in range(a.repeats)]
     med = {k: round(statistics.median(r[k] for r in runs), 2) for k in runs[0]}
-    rec = {"seconds_median": med, "repeats": a.repeats, "all": runs}
+    rec = {"seconds_median": med, "profiles": list(profiles), "repeats": a.repeats, "all": runs}
     print(json.dumps(med, indent=1))
     if a.json:
         a.json.write_text(json.dumps(rec, indent=1) + "\n")
