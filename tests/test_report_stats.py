@@ -94,3 +94,9 @@ def test_window_scores_average_only_the_window():
     assert w.loc[0, "b"] == pytest.approx(3.0) and w.loc[1, "a"] == pytest.approx(18.0)
     assert stats.window_scores(df, 8).loc[0, "b"] == pytest.approx(8.5)
     assert stats.window_scores(df).loc[1, "b"] == pytest.approx(14.5)
+
+
+def test_mean_se_text_is_signed_mean_and_se():
+    """Two decimals, the mean signed, s.e. = std(ddof=1)/sqrt(n); one value has s.e. 0."""
+    assert stats.mean_se_text([1.0, 2.0, 3.0]) == "+2.00 +- 0.58"
+    assert stats.mean_se_text([-4.0]) == "-4.00 +- 0.00"

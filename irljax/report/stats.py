@@ -59,6 +59,13 @@ def mean_se(values) -> tuple[float, float]:
     return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size))
 
 
+def mean_se_text(values) -> str:
+    """``"+m +- se"`` (signed, 2 decimals) of :func:`mean_se`: a paired difference or a
+    score as the result scripts under ``benchmarks/results`` print it."""
+    m, se = mean_se(values)
+    return f"{m:+.2f} +- {se:.2f}"
+
+
 def bad_run_mask(df: pd.DataFrame) -> pd.Series:
     """Per row: does the row's run diverge (flagged, or any non-finite return)?"""
     df = tidy(df)

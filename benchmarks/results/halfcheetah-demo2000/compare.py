@@ -15,15 +15,11 @@ import pandas as pd
 from irljax.report import stats
 from irljax.report.load import load_merged
 
+ms = stats.mean_se_text
 D = pathlib.Path("benchmarks/results")
 P2000, P80 = D / "halfcheetah-demo2000/halfcheetah", D / "demo-change/halfcheetah"
 DEMO = D / "authors-demo-curves/curves.csv.gz"
 WINDOWS = ((0, 30), (0, 100), (90, 100))
-
-
-def ms(x) -> str:
-    m, se = stats.mean_se(x)
-    return f"{m:+.2f} +- {se:.2f}"
 
 
 def one(s: pd.DataFrame, col: str | None, minus: str | None = None) -> str:

@@ -12,13 +12,9 @@ import pathlib
 from irljax.report import stats
 from irljax.report.load import load_merged
 
+ms = stats.mean_se_text
 D = pathlib.Path("benchmarks/results")
 P400, P80 = D / "halfcheetah-pretrain400/halfcheetah", D / "halfcheetah-adapt100/halfcheetah"
-
-
-def ms(x) -> str:
-    m, se = stats.mean_se(x)
-    return f"{m:+.2f} +- {se:.2f}"
 
 
 def main() -> None:

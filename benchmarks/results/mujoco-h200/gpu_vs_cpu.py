@@ -15,6 +15,7 @@ import numpy as np
 from irljax.report import stats
 from irljax.report.load import load_merged
 
+ms = stats.mean_se_text
 D = pathlib.Path("benchmarks/results")
 GPU = D / "mujoco-h200"
 C = D / "mujoco-cpu-20changes"
@@ -33,11 +34,6 @@ CPU = {
     ("swimmer", "public-code"): [C / "mujoco/swimmer"],
     ("swimmer", "paper"): [C / "mujoco/swimmer"],
 }
-
-
-def ms(x) -> str:
-    m, se = stats.mean_se(x)
-    return f"{m:+.2f} +- {se:.2f}"
 
 
 def main() -> None:
