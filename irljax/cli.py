@@ -273,9 +273,8 @@ def _run_all(args, suites, outs, method_ov, config_ov, env_ov, changes=None, tim
         measure_latency=not args.no_latency,
         env_overrides=env_ov,
         compile_workers=args.compile_workers,
+        timings=timings,
     )
-    if timings is not None:
-        return run_suites(suites, outs, fuse=not args.no_fuse, timings=timings, **common)
     if len(suites) == 1:
         return [run_suite(suites[0], outs[0], **common)]
     return run_suites(suites, outs, fuse=not args.no_fuse, **common)

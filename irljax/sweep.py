@@ -351,6 +351,7 @@ def run_suite(
     devices=None,
     env_overrides: dict[str, float] | None = None,
     compile_workers: int | None = None,
+    timings: dict[str, float] | None = None,
 ) -> SuiteResult:
     """Run (or resume) one suite into ``out``: plan -> pretrain -> adapt -> summarise
     (:func:`run_suites` of this one suite: its own programs, no ``[fuse]`` line).
@@ -362,7 +363,7 @@ def run_suite(
       config_overrides: TrainConfig fields (e.g. {"horizon": 50}).
       changes_subset: only these change indices (keys as in the full sweep).
       env_overrides: EnvParams fields set for every profile (e.g. {"released_reward": 1}).
-      compile_workers: as in :func:`run_suites`.
+      compile_workers, timings: as in :func:`run_suites`.
     """
     return run_suites(
         [suite],
@@ -376,6 +377,7 @@ def run_suite(
         devices=devices,
         env_overrides=env_overrides,
         compile_workers=compile_workers,
+        timings=timings,
     )[0]
 
 
