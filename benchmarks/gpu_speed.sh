@@ -16,6 +16,14 @@
 #   one-cold-tf  one-cold with JAX_THREEFRY_GPU_KERNEL_LOWERING=1 (one GPU kernel per
 #                threefry call instead of the inlined hash: the largest compile lever
 #                found on CPU, benchmarks/results/speed/compile-cpu.md; same bits)
+# Knobs, each nav-II alone (public-code; the suite whose 500 iterations are most of the
+# compute) from an empty cache of its own, so its compile and its suite both show:
+#   II-base      no knob                                   II-tf     threefry kernel (above)
+#   II-cboff     XLA_FLAGS=--xla_gpu_enable_command_buffer= (no CUDA graphs)
+#   II-cbwhile   command buffers also for WHILE / CONDITIONAL (loops as one CUDA graph)
+#   II-f32       JAX_DEFAULT_MATMUL_PRECISION=highest (true f32 matmuls: is TF32 the speed?)
+#   II-unroll10  --config unroll=10 (the rollout's time loop, 10 steps a body)
+# their runs.csv md5 goes to the log (the same bits as II-base or not).
 # PASSES picks and orders them (default: the six, in that order); a pass starts only
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
 # per-suite rows (summary.json: wall, pretraining, adaptation compute, the host's seconds in
@@ -52,6 +60,9 @@ for p in $PASSES; do
     one-cold | four-cold | one-cold-tf | one-cold-lazy)
       cache=$W/cache-$p
       rm -rf "$cache" ;;  # cold means an empty cache, also on a warm machine
+    II-*)
+      cache=$W/cache-$p
+      rm -rf "$cache" ;;
     one-warm | four-warm)
       cache=$W/cache-${p%-warm}-cold
       [ -d "$cache" ] || echo "[$p] warning: $(basename "$cache") is empty (run its cold pass first)" | tee -a "$LOG" ;;
@@ -59,9 +70,21 @@ for p in $PASSES; do
   esac
   prof=""
   [ "${p%%-*}" = one ] && prof="--profiles public-code"
+  xla=${XLA_FLAGS:-}
+  prec=${JAX_DEFAULT_MATMUL_PRECISION:-}
+  knob=""
+  case $p in
+    II-*) prof="--profiles public-code --suites nav-II" ;;
+  esac
+  case $p in
+    II-cboff) xla="$xla --xla_gpu_enable_command_buffer=" ;;
+    II-cbwhile) xla="$xla --xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL" ;;
+    II-f32) prec=highest ;;
+    II-unroll10) knob="--config unroll=10" ;;
+  esac
   rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0
-  [ "$p" = one-cold-tf ] && tf=1
+  case $p in one-cold-tf | II-tf) tf=1 ;; esac
   lazy=""
   [ "$p" = one-cold-lazy ] && lazy="--compile-workers 0"
   l=$(left)
@@ -69,12 +92,15 @@ for p in $PASSES; do
     echo "[$p] not started: ${l}s left" | tee -a "$LOG"
     continue
   fi
-  echo "[$p] $(date -u +%FT%TZ) cache $(basename "$cache") threefry-kernel $tf cap ${l}s" | tee -a "$LOG"
+  echo "[$p] $(date -u +%FT%TZ) cache $(basename "$cache") threefry-kernel $tf xla '$xla' precision '$prec' $knob cap ${l}s" | tee -a "$LOG"
   s=$(date +%s)
   # shellcheck disable=SC2086
-  IRLJAX_CACHE_DIR=$cache JAX_THREEFRY_GPU_KERNEL_LOWERING=$tf timeout "$l" \
-    $PY -m irljax bench --scale paper $prof $lazy --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
+  penv=(XLA_FLAGS="$xla")
+  [ -n "$prec" ] && penv+=(JAX_DEFAULT_MATMUL_PRECISION="$prec")
+  env "${penv[@]}" IRLJAX_CACHE_DIR="$cache" JAX_THREEFRY_GPU_KERNEL_LOWERING=$tf timeout "$l" \
+    $PY -m irljax bench --scale paper $prof $lazy $knob --out "$W/$p" --no-latency --quiet $BENCH_ARGS >"$W/$p.log" 2>&1
   rc=$?
+  for f in "$W/$p"/*/runs.csv; do [ -f "$f" ] && echo "[$p] md5 $(basename "$(dirname "$f")") $(md5sum <"$f" | cut -c1-32)" | tee -a "$LOG"; done
   wall=$(($(date +%s) - s))
   tail -2 "$W/$p.log" | tee -a "$LOG"
   echo "[$p] rc=$rc wall ${wall}s" | tee -a "$LOG"

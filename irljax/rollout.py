@@ -79,6 +79,7 @@ def rollout(
     num_episodes: int,
     horizon: int,
     normalize_actions=1.0,
+    unroll: int = 1,
 ) -> Batch:
     """Sample ``num_episodes`` episodes of length ``horizon``.
 
@@ -91,6 +92,9 @@ def rollout(
       normalize_actions: traced 0/1; the policy acts in [-1, 1]^A, mapped affinely onto
         the env's box (rllab's ``normalize``), or directly in the env's box (raw). The
         env clips as usual. ``Batch.actions`` holds the policy-space actions.
+      unroll: time steps per iteration of the compiled loop (``lax.scan``'s ``unroll``;
+        static): fewer, larger loop bodies on an accelerator, the same numbers up to
+        float rounding.
     """
     low, high = action_box(env, normalize_actions)
     act_size = env.action_size
@@ -117,7 +121,9 @@ def rollout(
             return (next_obs, next_state, alive & ~done), out
 
         keys = jax.random.split(k_steps, horizon)
-        _, (obs, actions, rewards, mask) = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), keys)
+        _, (obs, actions, rewards, mask) = jax.lax.scan(
+            step, (obs0, state0, jnp.bool_(True)), keys, unroll=unroll
+        )
         return obs, actions, rewards, mask
 
     keys = jax.random.split(key, num_episodes)

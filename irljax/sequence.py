@@ -62,6 +62,7 @@ def make_evaluate(config: TrainConfig):
             config.batch_episodes,
             horizon,
             method.normalize_actions,
+            config.unroll,
         )
         return batch.rewards.sum(-1).mean()
 

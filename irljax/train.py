@@ -65,6 +65,10 @@ class TrainConfig:
         learning signals (the same numbers as without it for such methods, a program
         about a third smaller to compile); other methods would run as if they were
         ``scratch``. :func:`irljax.plan.train_config` sets it for pretraining.
+      unroll: time steps per iteration of the rollout's compiled loop (``lax.scan``'s
+        ``unroll``): a GPU knob (fewer, larger loop bodies; a larger program to compile),
+        the same numbers up to float rounding (the sweep's returns move in the 7th
+        significant digit: XLA fuses the unrolled steps its own way).
     """
 
     env: str = "nav-I"
@@ -77,11 +81,12 @@ class TrainConfig:
     ls_steps: int = 10
     target_eval_iterations: int | None = None
     on_policy: bool = False
+    unroll: int = 1
 
     def __post_init__(self):
         if self.learner not in LEARNERS:
             raise ValueError(f"unknown learner {self.learner!r}; valid: {', '.join(LEARNERS)}")
-        for name in ("iterations", "batch_episodes", "cg_iters", "ls_steps"):
+        for name in ("iterations", "batch_episodes", "cg_iters", "ls_steps", "unroll"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -316,6 +321,7 @@ def make_loop(config: TrainConfig) -> Loop:
             m,
             horizon,
             method.normalize_actions,
+            config.unroll,
         )
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):
