@@ -6,7 +6,10 @@ Perfetto JSON and writes:
   OUT/profile.md   the device's busy time against the traced wall, by kernel class
                    (GEMM, fusions by kind, copies, other) and the 40 kernels that took
                    longest in all, with their launch counts and mean durations;
+                   the device's idle gaps by length (launch latency vs the host), the
+                   host threads' events by count (kernel vs graph launches, syncs);
   OUT/kernels.csv  every kernel name: launches, total / mean microseconds, class;
+  OUT/window.json.gz  every event in 20 ms around the median kernel (Perfetto loads it);
   OUT/trace/       the raw profile (TensorBoard / Perfetto), kept when under 40 MB.
 
 Usage (GPU; on CPU it profiles the XLA CPU ops instead, a dry run of the script):
@@ -23,6 +26,7 @@ from __future__ import annotations
 import collections
 import gzip
 import json
+import os
 import pathlib
 import shutil
 import sys
@@ -91,6 +95,59 @@ def busy_us(events: list[dict]) -> float:
     return total
 
 
+GAP_EDGES_US = (2, 10, 50, 200, 1000, 10000)
+
+
+def gap_histogram(events: list[dict]) -> list[tuple[str, int, float]]:
+    """The device's idle gaps between one busy stretch and the next, by length: rows
+    (bucket, count, seconds idle). Short gaps are launch / dependency latency inside a
+    program; gaps of milliseconds are the host (between programs, chunks, fetches)."""
+    spans = sorted((float(e["ts"]), float(e["ts"]) + float(e["dur"])) for e in events)
+    counts = [0] * (len(GAP_EDGES_US) + 1)
+    idle = [0.0] * (len(GAP_EDGES_US) + 1)
+    end = spans[0][1]
+    for s, t in spans[1:]:
+        if s > end:
+            g = s - end
+            i = sum(g >= edge for edge in GAP_EDGES_US)
+            counts[i] += 1
+            idle[i] += g
+        end = max(end, t)
+    labels = [f"< {GAP_EDGES_US[0]} us"]
+    labels += [f"{a}-{b} us" for a, b in zip(GAP_EDGES_US[:-1], GAP_EDGES_US[1:], strict=True)]
+    labels += [f">= {GAP_EDGES_US[-1]} us"]
+    return [(lab, n, us / 1e6) for lab, n, us in zip(labels, counts, idle, strict=True)]
+
+
+def host_events(trace: dict, device: list[dict]) -> list[tuple[str, int, float]]:
+    """The host threads' complete events by name (launch, graph-launch, synchronise and
+    thunk calls show how the device is driven): rows (name, count, seconds)."""
+    ev = trace["traceEvents"] if isinstance(trace, dict) else trace
+    dev_ids = {id(e) for e in device}
+    dev_pids = {e["pid"] for e in device}
+    per = collections.defaultdict(lambda: [0, 0.0])
+    for e in ev:
+        if e.get("ph") == "X" and "dur" in e and id(e) not in dev_ids and e["pid"] not in dev_pids:
+            per[e.get("name", "?")][0] += 1
+            per[e.get("name", "?")][1] += float(e["dur"])
+    return sorted(((k, n, us / 1e6) for k, (n, us) in per.items()), key=lambda r: -r[1])
+
+
+def window(trace: dict, events: list[dict], out: pathlib.Path, width_us: float = 20000.0):
+    """Every event (host and device) in ``width_us`` around the middle of the busiest
+    second of device time, written to OUT/window.json.gz (Perfetto loads it): the
+    inside of one program at kernel resolution, small enough to commit."""
+    ev = trace["traceEvents"] if isinstance(trace, dict) else trace
+    starts = sorted(float(e["ts"]) for e in events)
+    mid = starts[len(starts) // 2]
+    lo, hi = mid - width_us / 2, mid + width_us / 2
+    keep = [e for e in ev if e.get("ph") == "M"]
+    keep += [e for e in ev if e.get("ph") != "M" and "ts" in e and lo <= float(e["ts"]) <= hi]
+    with gzip.open(out / "window.json.gz", "wt") as f:
+        json.dump({"traceEvents": keep}, f)
+    return lo, hi, len(keep)
+
+
 def summarise(trace_file: pathlib.Path, out: pathlib.Path, traced_wall: float, header: str):
     trace = json.load(gzip.open(trace_file))
     found, events = device_events(trace)
@@ -135,6 +192,47 @@ def summarise(trace_file: pathlib.Path, out: pathlib.Path, traced_wall: float, h
     for name, (n, us) in rows[:40]:
         short = name if len(name) <= 90 else name[:87] + "..."
         lines.append(f"| `{short}` | {kernel_class(name)} | {n} | {us / 1e6:.3f} | {us / n:.1f} |")
+    lines += [
+        "",
+        "Idle gaps of the device between busy stretches, by length:",
+        "",
+        "| gap | count | seconds idle |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {lab} | {n} | {sec:.3f} |" for lab, n, sec in gap_histogram(events)]
+    mods = collections.defaultdict(list)
+    for e in events:
+        mods[(e.get("args") or {}).get("hlo_module", "?")].append(e)
+    lines += [
+        "",
+        "By program (hlo_module): kernels, busy seconds, first-to-last seconds:",
+        "",
+        "| program | kernels | busy s | span s | busy share |",
+        "|---|---|---|---|---|",
+    ]
+    for mod, evs in sorted(mods.items(), key=lambda kv: -len(kv[1]))[:12]:
+        b = busy_us(evs)
+        sp = max(float(e["ts"]) + float(e["dur"]) for e in evs) - min(float(e["ts"]) for e in evs)
+        lines.append(
+            f"| `{mod[:60]}` | {len(evs)} | {b / 1e6:.3f} | {sp / 1e6:.3f} | "
+            f"{100 * b / max(sp, 1):.0f} % |"
+        )
+    args = collections.Counter(k for e in events[:2000] for k in (e.get("args") or {}))
+    lines += ["", f"Device event args seen: {dict(args)}."]
+    lo, hi, n = window(trace, events, out)
+    lines += [
+        "",
+        f"`window.json.gz`: all {n} events from {lo / 1e6:.4f} s to {hi / 1e6:.4f} s (the "
+        "median device event's neighbourhood).",
+        "",
+        "Host events by count (the 40 most frequent):",
+        "",
+        "| host event | count | seconds |",
+        "|---|---|---|",
+    ]
+    for name, cnt, sec in host_events(trace, events)[:40]:
+        short = name if len(name) <= 90 else name[:87] + "..."
+        lines.append(f"| `{short}` | {cnt} | {sec:.3f} |")
     (out / "profile.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines[:20]))
 
@@ -173,7 +271,7 @@ def main(argv: list[str]) -> int:
     dev = jax.devices()[0]
     header = (
         f"`irljax bench {' '.join(bench)}` on {dev.device_kind} ({dev.platform}), jax "
-        f"{jax.__version__}: the first run {first:.1f} s (filled the cache), the traced "
+        f"{jax.__version__}, XLA_FLAGS '{os.environ.get('XLA_FLAGS', '')}': the first run {first:.1f} s (filled the cache), the traced "
         f"run {traced:.1f} s."
     )
     summarise(files[-1], out, traced, header)
