@@ -328,12 +328,15 @@ TIMING_FILE = "timing.json"
 def _write_timing(root: pathlib.Path, phases: dict[str, float], start: float, quiet: bool):
     """``timing.json`` in the results root: wall seconds of each phase of this ``bench``
     (see :func:`cmd_bench`), ``other`` (what no phase covers: the steps between them),
-    and ``total`` (process start to now); and one line of it on stdout unless ``quiet``."""
+    and ``total`` (process start to now); and one line of it on stdout unless ``quiet``.
+    Phases named ``background ...`` ran beside others (the run tables' writes) and are
+    not in the sum that gives ``other``."""
     import json
 
     total = time.time() - start
     out = {k: round(max(v, 0.0), 3) for k, v in phases.items()}
-    out["other"] = round(max(total - sum(out.values()), 0.0), 3)
+    counted = sum(v for k, v in out.items() if not k.startswith("background "))
+    out["other"] = round(max(total - counted, 0.0), 3)
     out["total"] = round(total, 3)
     root.mkdir(parents=True, exist_ok=True)
     tmp = root / (TIMING_FILE + ".tmp")
@@ -348,7 +351,9 @@ def cmd_bench(args) -> int:
     (:func:`_write_timing`): ``imports`` (process start to here: the interpreter, JAX,
     irljax), ``init`` (the options read, the JAX backend started), ``validate``, the
     sweep's phases (:func:`irljax.sweep.run_suites`: ``prepare``, ``compile_ahead``,
-    ``suite NAME``, ``write NAME``), ``report import`` and the report's phases
+    ``suite NAME``, ``write NAME`` (handing its files to the writer thread), ``background
+    write NAME`` (the writer's seconds, beside the next suite), ``write wait``), ``report
+    import`` and the report's phases
     (:func:`irljax.report.write_report`)."""
     start = _process_start()
     phases = {"imports": time.time() - start}

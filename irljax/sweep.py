@@ -22,6 +22,7 @@ adaptation program between them), each suite writing the files it writes alone.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import dataclasses
 import math
@@ -411,8 +412,11 @@ def run_suites(
     ``timings`` (a dict), if given, gets the wall seconds of the sweep's phases:
     ``prepare`` (planning, manifests, env params), ``compile_ahead`` (building the
     programs and compiling them ahead) and per suite ``suite NAME`` (pretraining,
-    adaptation, summary: what its ``wall_seconds`` counts, and the latency) and ``write
-    NAME`` (its summary.json, runs.csv and runs.parquet)."""
+    adaptation, summary: what its ``wall_seconds`` counts, and the latency), ``write
+    NAME`` (handing its summary.json, runs.csv and runs.parquet to the writer thread),
+    ``background write NAME`` (writing them, beside the next suite: :class:`_Writer`) and
+    ``write wait`` (the seconds the sweep waited for the writer). Suites run the largest
+    group first (:func:`execution_order`); results come in the order given."""
     timings = {} if timings is None else timings
     t0 = time.time()
     if len(suites) != len(outs):
@@ -461,12 +465,80 @@ def run_suites(
         del jobs  # the first chunks' device arguments
         compile_seconds = compiling.wait()
         timings["compile_ahead"] = time.time() - t1
-        for g, p in zip(groups, programs, strict=True):
-            for i in g.members:
+        # closed (its pending writes finished) before the folders are unlocked, also
+        # after an error: what was computed is written
+        writer = held.enter_context(contextlib.closing(_Writer(timings)))
+        for k in execution_order(groups, ready):
+            for i in groups[k].members:
                 results[i] = _execute(
-                    ready[i], p, progress, measure_latency, compile_seconds, timings
+                    ready[i],
+                    programs[k],
+                    progress,
+                    measure_latency,
+                    compile_seconds,
+                    timings,
+                    writer,
                 )
+        writer.drain()
     return results
+
+
+def execution_order(groups, ready) -> list[int]:
+    """The groups' indices, the most runs x iterations first, so that the largest
+    suite's files are written in the background while the smaller ones compute (the
+    last suite's write is the only one the sweep waits for). Results keep the order
+    given; each program draws its own keys, so the order changes no number."""
+
+    def work(k):
+        return sum(
+            ready[i].plan.index["method"].size * ready[i].plan.cfg.iterations
+            for i in groups[k].members
+        )
+
+    return sorted(range(len(groups)), key=lambda k: (-work(k), k))
+
+
+class _Writer:
+    """A suite's ``summary.json`` and run tables, written by one background thread while
+    the next suite computes (issue 13: on a GPU the host is otherwise idle then).
+    :meth:`drain` waits for every pending write and raises the first error; the
+    sweep drains before it returns, before a single-run latency measurement (which a
+    write beside it would slow) and, through :meth:`close`, after an error. Timings:
+    ``background write NAME`` (the writer's seconds, overlapped, so not part of
+    ``timing.json``'s sum) and ``write wait`` (the seconds the sweep waited for it)."""
+
+    def __init__(self, timings: dict[str, float]):
+        self.timings = timings
+        self._pool = cf.ThreadPoolExecutor(1, thread_name_prefix="irljax-write")
+        self._pending: list[tuple[str, cf.Future]] = []
+
+    def submit(self, name: str, fn: Callable, *args) -> None:
+        def job():
+            t = time.time()
+            fn(*args)
+            return time.time() - t
+
+        self._pending.append((name, self._pool.submit(job)))
+
+    def drain(self) -> None:
+        t = time.time()
+        pending, self._pending = self._pending, []
+        error = None
+        for name, fut in pending:
+            try:
+                key = f"background write {name}"
+                self.timings[key] = self.timings.get(key, 0.0) + fut.result()
+            except BaseException as e:  # noqa: BLE001 - the first error is raised below
+                error = error or e
+        self.timings["write wait"] = self.timings.get("write wait", 0.0) + time.time() - t
+        if error is not None:
+            raise error
+
+    def close(self) -> None:
+        try:
+            self.drain()
+        finally:
+            self._pool.shutdown(wait=True)
 
 
 @dataclasses.dataclass
@@ -526,10 +598,12 @@ def _execute(
     measure_latency: bool,
     compile_seconds: float = 0.0,
     timings: dict[str, float] | None = None,
+    writer: _Writer | None = None,
 ):
     """Pretrain, adapt, summarise and write one planned suite through ``programs``
     (``compile_seconds``: the sweep's programs compiled ahead, :mod:`irljax.precompile`;
-    not part of this suite's wall; ``timings``: as in :func:`run_suites`)."""
+    not part of this suite's wall; ``timings``: as in :func:`run_suites`; ``writer``:
+    write the files in its background thread instead of here)."""
     plan = ready.plan
     if programs.env != ready.env:
         ready = ready.embedded(programs.env)
@@ -564,13 +638,18 @@ def _execute(
             ph: {k: round(v, 4) for k, v in d.items()} for ph, d in host_s.items()
         }
         if measure_latency:
+            if writer is not None:
+                writer.drain()  # a write beside the measurement would slow it
             summary["seconds_per_iteration_single_run"] = measure_seconds_per_iteration(
                 programs.single, ready.new, theta_prev, plan
             )
         t_write = time.time()
-        _write_outputs(plan, gathered, summary)
+        name = plan.suite.name + plan.tag
+        if writer is None:
+            _write_outputs(plan, gathered, summary)
+        else:
+            writer.submit(name, _write_outputs, plan, gathered, summary)
         if timings is not None:
-            name = plan.suite.name + plan.tag
             for k, s in (
                 (f"suite {name}", t_write - t_start),
                 (f"write {name}", time.time() - t_write),

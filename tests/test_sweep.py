@@ -379,18 +379,77 @@ def test_bench_writes_its_phase_timing(tmp_path, monkeypatch, capsys):
             "--no-latency", "--out", str(out)]  # fmt: skip
     expected = {
         "imports", "init", "validate", "prepare", "compile_ahead", "suite nav-I",
-        "write nav-I", "report import", "report load", "report tables", "report figures",
-        "other", "total",
+        "write nav-I", "background write nav-I", "write wait", "report import",
+        "report load", "report tables", "report figures", "other", "total",
     }  # fmt: skip
     for quiet in (True, False):
         assert main(argv + (["--quiet"] if quiet else [])) == 0
         timing = json.loads((out / TIMING_FILE).read_text())
         assert set(timing) == expected
         assert all(isinstance(v, float) and v >= 0 for v in timing.values()), timing
-        parts = sum(v for k, v in timing.items() if k != "total")
+        # the writer's seconds ran beside other phases: not in the sum
+        parts = sum(
+            v for k, v in timing.items() if k != "total" and not k.startswith("background ")
+        )
         assert parts <= timing["total"] + 0.01  # `other` is the rest, rounded
         assert timing["total"] > 0
         printed = [x for x in capsys.readouterr().out.splitlines() if "[bench] seconds:" in x]
         assert len(printed) == (0 if quiet else 1)
     assert "suite nav-I" in printed[0] and "total" in printed[0]
     assert not list(out.glob("*.tmp"))
+
+
+def test_execution_order_runs_the_largest_group_first():
+    """Groups run by runs x iterations, largest first (its files are then written while
+    the smaller ones compute); ties keep the order given."""
+    from types import SimpleNamespace as NS
+
+    from irljax.sweep import execution_order
+
+    def ready(runs, iterations):
+        index = {"method": np.zeros(runs)}
+        return NS(plan=NS(index=index, cfg=NS(iterations=iterations)))
+
+    rs = [ready(10, 100), ready(10, 100), ready(10, 500), ready(5, 200), ready(10, 100)]
+    groups = [NS(members=[0, 1]), NS(members=[2]), NS(members=[3]), NS(members=[4])]
+    # work: 2000, 5000, 1000, 1000
+    assert execution_order(groups, rs) == [1, 0, 2, 3]
+
+
+def test_background_writer_finishes_every_write_and_raises_the_first_error(tmp_path):
+    """The sweep's writer thread: a failing write does not stop the others, drain raises
+    its error, and an error in the sweep itself (the with block) still lets the pending
+    writes finish before the folders are released (what was computed is kept)."""
+    import contextlib
+    import threading
+
+    from irljax.sweep import _Writer
+
+    timings = {}
+    gate = threading.Event()
+
+    def write(path, text):
+        gate.wait(5)
+        path.write_text(text)
+
+    def fail():
+        raise OSError("disk full")
+
+    w = _Writer(timings)
+    w.submit("a", fail)
+    w.submit("b", write, tmp_path / "b.txt", "b")
+    assert not (tmp_path / "b.txt").exists()  # still pending: it runs beside the caller
+    gate.set()
+    with pytest.raises(OSError, match="disk full"):
+        w.drain()
+    assert (tmp_path / "b.txt").read_text() == "b"
+    assert "background write b" in timings and "write wait" in timings
+    w.close()
+
+    gate.clear()
+    with pytest.raises(RuntimeError, match="the next suite failed"):
+        with contextlib.closing(_Writer({})) as w2:
+            w2.submit("c", write, tmp_path / "c.txt", "c")
+            threading.Timer(0.2, gate.set).start()
+            raise RuntimeError("the next suite failed")
+    assert (tmp_path / "c.txt").read_text() == "c"
