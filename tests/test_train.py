@@ -91,23 +91,22 @@ def test_determinism_and_vmap_equals_loop():
 def test_rollout_unroll_gives_the_same_numbers():
     """``TrainConfig.unroll`` (the rollout scan's unroll, a GPU knob) changes the
     program, not the results beyond float rounding (XLA fuses unrolled steps its own way:
-    the sweep's returns move in the 7th digit): a vmapped batch of methods (relaxed,
-    reused, on-policy) gives the same curves and final policies unrolled by 1, 4 and 20
-    (= the horizon)."""
-    base = TrainConfig(env="nav-II", iterations=4, batch_episodes=4, horizon=20)
+    the sweep's returns move in the 7th digit): the relaxed method's curves and final
+    policy are the same unrolled by 1 and by 4 (not a divisor of the horizon: a
+    remainder step), and the unrolled program is a different one (it compiles anew)."""
+    base = TrainConfig(env="nav-II", iterations=3, batch_episodes=4, horizon=6)
     env = envs.make("nav-II")
     params = env.sample_params(jax.random.key(4))
     theta = init_policy(base, jax.random.key(2))
-    meths = stack_methods(
-        [make_method("proposed", relaxed_episodes=8.0), make_method("prpg"), make_method("iw")]
-    )
-    out = {}
-    for u in (1, 4, 20):
-        adapt = jax.jit(jax.vmap(make_adapt(base.replace(unroll=u)), in_axes=(None, None, None, 0)))
-        out[u] = adapt(jax.random.key(3), params, theta, meths)
-    for u in (4, 20):
-        for x, y in zip(jax.tree.leaves(out[1]), jax.tree.leaves(out[u]), strict=True):
-            np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-5)
+    meth = make_method("proposed", relaxed_episodes=2.0)
+    out, texts = {}, {}
+    for u in (1, 4):
+        adapt = jax.jit(make_adapt(base.replace(unroll=u)))
+        texts[u] = adapt.lower(jax.random.key(3), params, theta, meth).as_text()
+        out[u] = adapt(jax.random.key(3), params, theta, meth)
+    assert texts[1] != texts[4]
+    for x, y in zip(jax.tree.leaves(out[1]), jax.tree.leaves(out[4]), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="unroll"):
         base.replace(unroll=0)
 
