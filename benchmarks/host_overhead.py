@@ -5,13 +5,17 @@ Figs. 5, 7, 8), on run tables of the paper's size (1700 runs per suite x 100 / 5
 iterations per profile) with synthetic values, so that it runs in seconds on a CPU.
 
     python benchmarks/host_overhead.py SRC OUT [--profiles public-code] [--repeats 3] [--json F]
+        [--figure-processes N]
 
 SRC: a bench results root whose nav-I / nav-II / nav-III hold ``summary.json`` and
 ``manifest.json`` (e.g. benchmarks/results/speed/h200-2026-12-21/one-cold, the H200
 pass's; for --profiles paper,public-code,corrected,modern its four-cold folder), copied
 beside the synthetic tables so the report reads them as a sweep's.
 OUT: a scratch folder (replaced). Prints (and with --json writes) seconds per phase,
-the median over the repeats.
+the median over the repeats. ``--figure-processes N``: the report's figures drawn in N
+worker processes beside its tables, as ``irljax bench`` at the paper's scale does
+(:mod:`irljax.report.draw`; started before the writes, as bench starts them before its
+suites; default 0, in this process).
 """
 
 from __future__ import annotations
@@ -53,7 +57,16 @@ def synthetic(plan, iterations: int, rng) -> dict[str, np.ndarray]:
     }
 
 
-def once(src: pathlib.Path, out: pathlib.Path, profiles: tuple[str, ...]) -> dict[str, float]:
+def once(
+    src: pathlib.Path, out: pathlib.Path, profiles: tuple[str, ...], figure_processes: int = 0
+) -> dict[str, float]:
+    from irljax.report.draw import Drawers
+
+    with Drawers(figure_processes) as drawers:
+        return _once(src, out, profiles, drawers)
+
+
+def _once(src, out, profiles, drawers) -> dict[str, float]:
     from irljax.report import write_report
 
     shutil.rmtree(out, ignore_errors=True)
@@ -71,7 +84,7 @@ def once(src: pathlib.Path, out: pathlib.Path, profiles: tuple[str, ...]) -> dic
             time.perf_counter() - t0
         )
     t0 = time.perf_counter()
-    write_report(out)
+    write_report(out, drawers=drawers)
     times["report"] = time.perf_counter() - t0
     times["total"] = sum(times.values())
     return times
@@ -88,7 +101,10 @@ def main() -> None:
     )
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=pathlib.Path)
+    ap.add_argument("--figure-processes", type=int, default=0)
     a = ap.parse_args()
+    if a.figure_processes < 0:
+        ap.error("--figure-processes must be >= 0")
     for name in ITERATIONS:
         for f in ("summary.json", "manifest.json"):
             if not (a.src / name / f).is_file():
@@ -96,9 +112,15 @@ def main() -> None:
     if a.repeats < 1:
         ap.error("--repeats must be at least 1")
     profiles = tuple(p for p in a.profiles.split(",") if p)
-    runs = [once(a.src, a.out, profiles) for _ in range(a.repeats)]
+    runs = [once(a.src, a.out, profiles, a.figure_processes) for _ in range(a.repeats)]
     med = {k: round(statistics.median(r[k] for r in runs), 2) for k in runs[0]}
-    rec = {"seconds_median": med, "profiles": list(profiles), "repeats": a.repeats, "all": runs}
+    rec = {
+        "seconds_median": med,
+        "profiles": list(profiles),
+        "repeats": a.repeats,
+        "figure_processes": a.figure_processes,
+        "all": runs,
+    }
     print(json.dumps(med, indent=1))
     if a.json:
         a.json.write_text(json.dumps(rec, indent=1) + "\n")

@@ -17,6 +17,7 @@ pretraining and one adaptation program where they can (navigation Types I and II
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import pathlib
 import sys
@@ -384,16 +385,27 @@ def cmd_bench(args) -> int:
     env_ov = _env_overrides(args, suites)
     phases["validate"] = time.time() - t
     root = pathlib.Path(args.out)
-    _run_all(
-        args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov, None, phases
-    )
-    if not _reports_here():
-        return 0
-    t = time.time()
-    from irljax.report import write_report
+    reports = _reports_here()
+    with contextlib.ExitStack() as stack:
+        if reports and scale == "paper":
+            # the report's figures are drawn in processes started now, so that their
+            # imports are done when the report needs them (irljax.report.draw)
+            from irljax.report.draw import Drawers, default_processes
 
-    phases["report import"] = time.time() - t
-    paths = write_report(root, timings=phases)
+            drawers = stack.enter_context(Drawers(default_processes()))
+        else:
+            drawers = None
+        _run_all(
+            args, suites, [root / s.name for s in suites], method_ov, config_ov, env_ov, None,
+            phases,
+        )  # fmt: skip
+        if not reports:
+            return 0
+        t = time.time()
+        from irljax.report import write_report
+
+        phases["report import"] = time.time() - t
+        paths = write_report(root, timings=phases, drawers=drawers)
     _write_timing(root, phases, start, args.quiet)
     print(f"results in {root}: " + ", ".join(str(p) for p in paths.values()))
     return 0

@@ -8,6 +8,10 @@ import pytest
 
 # Tests run on CPU with small sizes; keep XLA from grabbing all cores' worth of threads.
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+# A bench given protocol options runs at the paper's scale and would start figure worker
+# processes (irljax.report.draw) for reports of a few lines: drawn here instead, except
+# in the tests that set it themselves.
+os.environ.setdefault("IRLJAX_FIGURE_PROCESSES", "0")
 
 # The scripts of benchmarks/ are tested as modules: `import per_change` in a test.
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))

@@ -372,10 +372,11 @@ def test_bench_writes_its_phase_timing(tmp_path, monkeypatch, capsys):
     from irljax.cli import TIMING_FILE, main
 
     monkeypatch.setenv("IRLJAX_NO_CACHE", "1")  # no process-wide cache folder from a test
+    monkeypatch.setenv("IRLJAX_FIGURE_PROCESSES", "1")  # bench's figure worker, started
     out = tmp_path / "bench"
     argv = ["bench", "--suites", "nav-I", "--profiles", "modern", "--changes", "1",
             "--seeds", "1", "--iterations", "2", "--pretrain-iterations", "2",
-            "--batch-episodes", "2", "--methods", "random,pretrained", "--lr-grid", "none",
+            "--batch-episodes", "2", "--methods", "random,pretrained,rwr1", "--lr-grid", "none",
             "--no-latency", "--out", str(out)]  # fmt: skip
     expected = {
         "imports", "init", "validate", "prepare", "compile_ahead", "suite nav-I",
@@ -384,6 +385,7 @@ def test_bench_writes_its_phase_timing(tmp_path, monkeypatch, capsys):
     }  # fmt: skip
     for quiet in (True, False):
         assert main(argv + (["--quiet"] if quiet else [])) == 0
+        assert (out / "fig5.png").is_file() and (out / "fig7.png").is_file()  # two: a worker
         timing = json.loads((out / TIMING_FILE).read_text())
         assert set(timing) == expected
         assert all(isinstance(v, float) and v >= 0 for v in timing.values()), timing

@@ -109,6 +109,7 @@ def write_report(
     out: str | os.PathLike | None = None,
     also: Sequence[tuple[pathlib.Path, str | None]] = (),
     timings: dict[str, float] | None = None,
+    drawers=None,
 ) -> dict[str, pathlib.Path]:
     """Write ``tables.md`` and the figures (PNG) for the results under ``root`` into
     ``out`` (default ``root``). Returns {"tables": path, "fig5": path, ...}; figures and
@@ -123,7 +124,11 @@ def write_report(
 
     ``timings`` (a dict), if given, gets the wall seconds of ``report load`` (reading
     the runs and summaries), ``report tables`` (the statistics and tables.md) and
-    ``report figures``."""
+    ``report figures`` (drawing them, or with ``drawers`` waiting for them after the
+    tables).
+
+    ``drawers`` (:class:`irljax.report.draw.Drawers`): draw the figures in its worker
+    processes while this one builds the tables (the same files)."""
     import time
 
     timings = {} if timings is None else timings
@@ -139,9 +144,10 @@ def write_report(
     out_dir.mkdir(parents=True, exist_ok=True)
     t1 = time.time()
     curves = stats.seed_mean_curves(df)
+    figures_done = figures.start_figures(curves, summaries, out_dir, drawers)
     sections = build_tables(df, summaries, curves)
     t2 = time.time()
-    paths = figures.write_figures(curves, summaries, out_dir)
+    paths = figures_done()
     t3 = time.time()
 
     known = {s for g in GROUPS.values() for s in g}

@@ -199,10 +199,10 @@ def _draw_marks(ax, rows, handles) -> None:
     )
 
 
-def write_figures(
-    curves: dict, summaries: dict[str, dict], out_dir: pathlib.Path
-) -> dict[str, pathlib.Path]:
-    """Every figure of FIGURES whose methods have curves; {name: path}."""
+def figure_jobs(curves: dict, summaries: dict[str, dict], out_dir: pathlib.Path) -> list:
+    """Every figure of FIGURES whose methods have curves, as jobs (name, path, the
+    arguments of :func:`plot_figure`; each with only its own suites' curves), the order
+    of FIGURES."""
     from irljax.report.tables import has_any
 
     spi = {
@@ -211,15 +211,42 @@ def write_figures(
         if sm.get("seconds_per_iteration_single_run") is not None
     }
     nonempty = {(k[1], k[2]) for k, v in curves.items() if len(v)}
-    paths = {}
+    jobs = []
     for name, group, methods, x, title in FIGURES:
         p = out_dir / f"{name}.png"
         labels = ABLATION_LABELS if methods == ABLATION_METHODS else None
         marks = name in SCORE_MARK_FIGURES
         # the MuJoCo figures draw proposed-ref where run; the paper's four define them
         defining = MAIN_METHODS if marks else methods
-        if has_any(nonempty, GROUPS[group], defining) and plot_figure(
-            curves, GROUPS[group], methods, p, title, x, spi, labels, marks
-        ):
-            paths[name] = p
-    return paths
+        if has_any(nonempty, GROUPS[group], defining):
+            own = {k: v for k, v in curves.items() if k[1] in GROUPS[group]}
+            jobs.append((name, p, (own, GROUPS[group], methods, p, title, x, spi, labels, marks)))
+    return jobs
+
+
+def write_figures(
+    curves: dict, summaries: dict[str, dict], out_dir: pathlib.Path, drawers=None
+) -> dict[str, pathlib.Path]:
+    """Every figure of FIGURES whose methods have curves; {name: path}. ``drawers``
+    (:class:`irljax.report.draw.Drawers`): draw them in its worker processes (the same
+    bytes); see :func:`start_figures` to draw them beside other work."""
+    return start_figures(curves, summaries, out_dir, drawers)()
+
+
+def start_figures(curves: dict, summaries: dict[str, dict], out_dir: pathlib.Path, drawers=None):
+    """Start drawing the figures (in ``drawers``' processes where given and there is more
+    than one figure, else when the result is asked for); returns a function that waits
+    and returns {name: path} of the figures written."""
+    from irljax.report.draw import draw_here
+
+    jobs = figure_jobs(curves, summaries, out_dir)
+    paths = {name: p for name, p, _ in jobs}
+    if drawers is not None and drawers.size and len(jobs) > 1:
+        drawing = drawers.submit(jobs)
+
+        def wait():
+            done = drawing.result()
+            return {n: paths[n] for n, _, _ in jobs if done[n]}
+
+        return wait
+    return lambda: {n: paths[n] for n, drawn in draw_here(jobs).items() if drawn}

@@ -1,0 +1,58 @@
+"""The report's figures drawn in worker processes (irljax.report.draw): the same PNG
+bytes as drawn in the caller, and a worker that is gone costs nothing but time."""
+
+import numpy as np
+import pytest
+
+from irljax.report import figures
+from irljax.report.draw import ENV_VAR, Drawers, default_processes
+
+
+def _curves():
+    rng = np.random.default_rng(0)
+    methods = ("random", "pretrained", "prpg", "proposed", "rwr1", "rwr2", "rwr3")
+    return {
+        (p, s, m): rng.normal(size=(2, 6)).cumsum(-1)
+        for p in ("paper", "modern")
+        for s in ("nav-I", "nav-III")
+        for m in methods
+    }
+
+
+def test_workers_draw_the_same_bytes_and_a_dead_worker_falls_back(tmp_path):
+    curves = _curves()
+    (tmp_path / "here").mkdir()
+    here = figures.write_figures(curves, {}, tmp_path / "here")
+    assert {"fig5", "fig7"} <= set(here)
+    with Drawers(2) as d:
+        assert d.size == 2
+        for folder, kill in (("there", False), ("again", True)):
+            if kill:  # a worker gone between reports: its figures are drawn in the caller
+                d._procs[0].kill()
+                d._procs[0].wait()
+            (tmp_path / folder).mkdir()
+            drawing = d.submit(figures.figure_jobs(curves, {}, tmp_path / folder))
+            drawn = drawing.result()
+            assert drawing.fallbacks == (1 if kill else 0)
+            assert {n for n, ok in drawn.items() if ok} == set(here)
+            for name in here:
+                got = (tmp_path / folder / f"{name}.png").read_bytes()
+                assert got == here[name].read_bytes(), (folder, name)
+        # and through the report's own entry point
+        (tmp_path / "report").mkdir()
+        via = figures.write_figures(curves, {}, tmp_path / "report", drawers=d)
+        assert set(via) == set(here)
+    assert not list(tmp_path.glob("*/*.tmp"))
+
+
+def test_figure_processes_setting(monkeypatch):
+    monkeypatch.setenv(ENV_VAR, "0")
+    assert default_processes() == 0
+    monkeypatch.setenv(ENV_VAR, "3")
+    assert default_processes() == 3
+    for bad in ("-1", "two"):
+        monkeypatch.setenv(ENV_VAR, bad)
+        with pytest.raises(ValueError, match=ENV_VAR):
+            default_processes()
+    monkeypatch.delenv(ENV_VAR)
+    assert 1 <= default_processes(4) <= 4
