@@ -45,6 +45,28 @@ def test_workers_draw_the_same_bytes_and_a_dead_worker_falls_back(tmp_path):
     assert not list(tmp_path.glob("*/*.tmp"))
 
 
+def test_a_stuck_worker_is_stopped_and_its_figures_drawn_here(tmp_path):
+    """A worker that says nothing (here: stopped) costs the timeout, not a hung report."""
+    import signal
+    import time
+
+    curves = _curves()
+    (tmp_path / "here").mkdir()
+    here = figures.write_figures(curves, {}, tmp_path / "here")
+    with Drawers(1, timeout=3.0) as d:
+        d._procs[0].send_signal(signal.SIGSTOP)
+        (tmp_path / "stuck").mkdir()
+        t = time.time()
+        drawing = d.submit(figures.figure_jobs(curves, {}, tmp_path / "stuck"))
+        drawn = drawing.result()
+        assert time.time() - t < 60
+        assert drawing.fallbacks == 1
+        assert d._procs[0].poll() is not None  # stopped for good
+    assert {n for n, ok in drawn.items() if ok} == set(here)
+    for name in here:
+        assert (tmp_path / "stuck" / f"{name}.png").read_bytes() == here[name].read_bytes()
+
+
 def test_figure_processes_setting(monkeypatch):
     monkeypatch.setenv(ENV_VAR, "0")
     assert default_processes() == 0

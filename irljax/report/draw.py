@@ -59,11 +59,33 @@ def draw_here(jobs: Sequence[Job]) -> dict[str, bool]:
     return {name: bool(plot_figure(*args)) for name, _, args in jobs}
 
 
-class Drawing:
-    """Figure jobs handed to workers; :meth:`result` waits for them."""
+def _answer(proc: subprocess.Popen, timeout: float) -> str | None:
+    """The worker's next line, or None when it says nothing within ``timeout`` seconds
+    (where the platform can wait on a pipe; elsewhere it waits as long as it takes)."""
+    import selectors
 
-    def __init__(self, parts: list[tuple[subprocess.Popen | None, pathlib.Path, list[Job]]]):
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+    except (ValueError, OSError):  # no select on pipes here
+        return proc.stdout.readline()
+    with sel:
+        if not sel.select(timeout):
+            return None
+    return proc.stdout.readline()
+
+
+class Drawing:
+    """Figure jobs handed to workers; :meth:`result` waits for them (a worker silent for
+    ``timeout`` seconds is stopped and its figures drawn in the caller)."""
+
+    def __init__(
+        self,
+        parts: list[tuple[subprocess.Popen | None, pathlib.Path, list[Job]]],
+        timeout: float = 300.0,
+    ):
         self._parts = parts
+        self.timeout = timeout
         self.fallbacks = 0  # batches drawn in the caller because their worker failed
 
     def result(self) -> dict[str, bool]:
@@ -72,8 +94,11 @@ class Drawing:
             got = None
             if proc is not None:
                 try:
-                    line = proc.stdout.readline().strip()
-                    if line == str(path):
+                    line = _answer(proc, self.timeout)
+                    if line is None:  # stuck: stopped, so it cannot write late
+                        proc.kill()
+                        proc.wait()
+                    elif line.strip() == str(path):
                         with open(f"{path}.out", "rb") as f:
                             got = pickle.load(f)
                 except (OSError, EOFError, pickle.UnpicklingError, ValueError):
@@ -87,9 +112,11 @@ class Drawing:
 
 class Drawers:
     """``n`` worker processes, started now, waiting for figure jobs (:meth:`submit`);
-    :meth:`close` (or the ``with`` block's end) ends them."""
+    :meth:`close` (or the ``with`` block's end) ends them. ``timeout``: the seconds a
+    report waits for a worker's answer before drawing its figures itself."""
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, timeout: float = 300.0):
+        self.timeout = timeout
         self._dir = tempfile.TemporaryDirectory(prefix="irljax-draw-")
         # this process's sys.path, so a worker imports irljax as it was imported here
         # (an installed package, PYTHONPATH, or a script that extended sys.path)
@@ -122,7 +149,7 @@ class Drawers:
         jobs = list(jobs)
         procs = self._procs[: len(jobs)]
         if not procs:
-            return Drawing([(None, pathlib.Path(self._dir.name) / "none", jobs)])
+            return Drawing([(None, pathlib.Path(self._dir.name) / "none", jobs)], self.timeout)
         batches = [jobs[i :: len(procs)] for i in range(len(procs))]
         parts = []
         for proc, batch in zip(procs, batches, strict=True):
@@ -136,7 +163,7 @@ class Drawers:
             except (OSError, ValueError, pickle.PicklingError):
                 proc = None
             parts.append((proc, path, batch))
-        return Drawing(parts)
+        return Drawing(parts, self.timeout)
 
     def close(self) -> None:
         for p in self._procs:
