@@ -271,8 +271,8 @@ def main(argv: list[str]) -> int:
     dev = jax.devices()[0]
     header = (
         f"`irljax bench {' '.join(bench)}` on {dev.device_kind} ({dev.platform}), jax "
-        f"{jax.__version__}, XLA_FLAGS '{os.environ.get('XLA_FLAGS', '')}': the first run {first:.1f} s (filled the cache), the traced "
-        f"run {traced:.1f} s."
+        f"{jax.__version__}, XLA_FLAGS '{os.environ.get('XLA_FLAGS', '')}': the first run "
+        f"{first:.1f} s (filled the cache), the traced run {traced:.1f} s."
     )
     summarise(files[-1], out, traced, header)
     size = sum(f.stat().st_size for f in trace_dir.glob("**/*") if f.is_file())

@@ -66,13 +66,17 @@ def unique(jobs: Sequence[Job]) -> list[Job]:
     return out
 
 
+def usable_cores() -> int:
+    """The cores this process may use (its CPU affinity where the OS has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
 def default_workers(n_jobs: int) -> int:
     """One thread per program, at most the cores this process may use."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(n_jobs, cores))
+    return max(1, min(n_jobs, usable_cores()))
 
 
 THREAD_PREFIX = "irljax-compile"

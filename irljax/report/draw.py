@@ -45,11 +45,9 @@ def default_processes(n_figures: int = 4) -> int:
         if n < 0:
             raise ValueError(f"{ENV_VAR} must be an integer >= 0, not {env!r}")
         return n
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(n_figures, cores - 1))
+    from irljax.precompile import usable_cores
+
+    return max(1, min(n_figures, usable_cores() - 1))
 
 
 def draw_here(jobs: Sequence[Job]) -> dict[str, bool]:
