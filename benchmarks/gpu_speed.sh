@@ -23,6 +23,8 @@
 #   II-cbwhile   command buffers also for WHILE / CONDITIONAL (loops as one CUDA graph)
 #   II-f32       JAX_DEFAULT_MATMUL_PRECISION=highest (true f32 matmuls: is TF32 the speed?)
 #   II-unroll10  --config unroll=10 (the rollout's time loop, 10 steps a body)
+#   II-logp0     --config rollout_logp=False (the behaviour density by a second forward
+#                pass over the batch, as before 2026-12-22; II-base takes the rollout's)
 # their runs.csv md5 goes to the log (the same bits as II-base or not).
 # PASSES picks and orders them (default: the six, in that order); a pass starts only
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
@@ -81,6 +83,7 @@ for p in $PASSES; do
     II-cbwhile) xla="$xla --xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL" ;;
     II-f32) prec=highest ;;
     II-unroll10) knob="--config unroll=10" ;;
+    II-logp0) knob="--config rollout_logp=False" ;;
   esac
   rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0

@@ -1,8 +1,9 @@
 """Batched fixed-horizon rollouts: ``lax.scan`` over time, ``vmap`` over episodes.
 
 No gradient flows through the scan: the rollout only records what the gradient
-estimators need; log-probabilities for the whole ``[m, T]`` batch are computed
-afterwards in one pass (see :mod:`irljax.train`).
+estimators need, the behaviour network's log-density of each action included (it has
+the network's output at every step anyway); the current policy's log-probabilities for
+the whole ``[m, T]`` batch are computed afterwards in one pass (see :mod:`irljax.train`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 from flax import struct
+
+from irljax.policy import gaussian_logp
 
 # Behaviour policies (MIXTURE: some episodes uniform, the rest pi_theta). The Gaussian
 # ones share one network structure, so a
@@ -26,13 +29,18 @@ class Batch:
 
     obs: [m, T, O] observation before each step; actions: [m, T, A] raw (unclipped)
     sampled actions; rewards: [m, T]; mask: [m, T] 1.0 for steps taken before the
-    episode ended (the step that ends it included).
+    episode ended (the step that ends it included); logp_net: [m, T] log-density of
+    each action under the network that sampled the batch (``policy_fn(net_params,
+    obs)``: the Gaussian of eq. 3, also for the actions a uniform episode drew; the
+    importance ratio's behaviour density, eqs. 10-11), or None for a batch built
+    elsewhere (then :func:`irljax.train.batch_signal` evaluates the network again).
     """
 
     obs: jax.Array
     actions: jax.Array
     rewards: jax.Array
     mask: jax.Array
+    logp_net: jax.Array | None = None
 
 
 def action_box(env, normalize_actions):
@@ -111,24 +119,23 @@ def rollout(
             gauss = mean + jnp.exp(log_std) * jax.random.normal(k_act, (act_size,))
             unif = jax.random.uniform(k_u, (act_size,), minval=low, maxval=high)
             action = jnp.where(use_uniform, unif, gauss)
+            logp = gaussian_logp(mean, log_std, action)
             next_obs, next_state, reward, done, _ = env.step(
                 k_env, state, to_env_action(env, action, normalize_actions), env_params
             )
             # Freeze the episode after it ends so later steps stay finite and masked.
             next_obs = jnp.where(alive, next_obs, obs)
             next_state = jax.tree.map(lambda n, o: jnp.where(alive, n, o), next_state, state)
-            out = (obs, action, jnp.where(alive, reward, 0.0), alive.astype(jnp.float32))
+            out = (obs, action, jnp.where(alive, reward, 0.0), alive.astype(jnp.float32), logp)
             return (next_obs, next_state, alive & ~done), out
 
         keys = jax.random.split(k_steps, horizon)
-        _, (obs, actions, rewards, mask) = jax.lax.scan(
-            step, (obs0, state0, jnp.bool_(True)), keys, unroll=unroll
-        )
-        return obs, actions, rewards, mask
+        _, out = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), keys, unroll=unroll)
+        return out
 
     keys = jax.random.split(key, num_episodes)
-    obs, actions, rewards, mask = jax.vmap(one_episode)(keys, uniform_episodes)
-    return Batch(obs=obs, actions=actions, rewards=rewards, mask=mask)
+    obs, actions, rewards, mask, logp = jax.vmap(one_episode)(keys, uniform_episodes)
+    return Batch(obs=obs, actions=actions, rewards=rewards, mask=mask, logp_net=logp)
 
 
 def discounted_reward_to_go(rewards: jax.Array, mask: jax.Array, gamma) -> jax.Array:

@@ -69,6 +69,12 @@ class TrainConfig:
         ``unroll``): a GPU knob (fewer, larger loop bodies; a larger program to compile),
         the same numbers up to float rounding (the sweep's returns move in the 7th
         significant digit: XLA fuses the unrolled steps its own way).
+      rollout_logp: the importance ratio's behaviour density (eqs. 10-11) is the one the
+        rollout computed from the network's output at each step it sampled
+        (``Batch.logp_net``), instead of a second forward pass of the behaviour network
+        over the whole ``[m, T]`` batch: a third of the batch's forward passes less, the
+        same numbers up to float rounding (the matmuls see other shapes). False: the
+        second pass, the programs before 2026-12-22 bit for bit.
     """
 
     env: str = "nav-I"
@@ -82,6 +88,7 @@ class TrainConfig:
     target_eval_iterations: int | None = None
     on_policy: bool = False
     unroll: int = 1
+    rollout_logp: bool = True
 
     def __post_init__(self):
         if self.learner not in LEARNERS:
@@ -102,8 +109,9 @@ class TrainConfig:
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
         ):
             raise ValueError(f"hidden must be positive integers, got {self.hidden!r}")
-        if not isinstance(self.on_policy, bool):
-            raise ValueError(f"on_policy must be True or False, got {self.on_policy!r}")
+        for name in ("on_policy", "rollout_logp"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         make_env(self.env)  # unknown env -> clear error listing the valid ones
         object.__setattr__(self, "hidden", tuple(self.hidden))
 
@@ -248,8 +256,11 @@ def batch_signal(
         # XLA's fusion of the gradient and the last bits
         ratio = jnp.ones_like(logp_old)
     else:
-        mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
-        logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
+        if batch.logp_net is not None:  # recorded by the rollout: no second forward pass
+            logp_net = batch.logp_net
+        else:
+            mean_b, log_std_b = distribution(net, beh.net, batch.obs, method.tanh_mean)
+            logp_net = gaussian_logp(mean_b, log_std_b, batch.actions)
         log_u = log_uniform_steps(env, batch.actions, method.normalize_actions)
         ratio = M.importance_ratio(logp_old, logp_net, log_u, batch.mask, beh, method)
     coef, weights = M.learning_signal(
@@ -333,6 +344,8 @@ def make_loop(config: TrainConfig) -> Loop:
         else:
             beh = behaviour_of(k_beh, ls, pretrained, method, m)
         batch = sample(k_roll, env_params, beh.net, beh.uniform_episodes, method)
+        if not config.rollout_logp:
+            batch = batch.replace(logp_net=None)  # batch_signal evaluates beh.net again
         batch_return = batch.rewards.sum(-1).mean()
         score = target_return(
             n,

@@ -42,7 +42,11 @@ def test_workers_draw_the_same_bytes_and_a_dead_worker_falls_back(tmp_path):
         (tmp_path / "report").mkdir()
         via = figures.write_figures(curves, {}, tmp_path / "report", drawers=d)
         assert set(via) == set(here)
+        procs = list(d._procs)
     assert not list(tmp_path.glob("*/*.tmp"))
+    # close() does not wait for the workers' exit; they end by themselves (input closed)
+    assert d.size == 0
+    assert procs[1].wait(timeout=60) == 0
 
 
 def test_a_stuck_worker_is_stopped_and_its_figures_drawn_here(tmp_path):

@@ -111,6 +111,58 @@ def test_rollout_unroll_gives_the_same_numbers():
         base.replace(unroll=0)
 
 
+def test_rollout_records_the_behaviour_density_of_each_action():
+    """``Batch.logp_net`` (what the ratio's behaviour density now comes from) is the
+    network's Gaussian log-density of each recorded action at each recorded observation,
+    for the episodes the network sampled and for those a uniform draw sampled (eq. 9's
+    mixture), after an episode ended too (frozen observation)."""
+    from irljax.policy import GaussianMLP, distribution, gaussian_logp
+    from irljax.rollout import rollout
+
+    env = envs.make("nav-II")
+    # a wide goal around the start: some episodes end within the horizon
+    params = env.sample_params(jax.random.key(1)).replace(goal_tolerance=jnp.float32(0.6))
+    net = GaussianMLP(action_size=env.action_size)
+    theta = init_policy(TrainConfig(env="nav-II"), jax.random.key(2))
+
+    def policy_fn(p, obs):
+        return distribution(net, p, obs, 1.0)
+
+    uniform = jnp.array([True, False, True, False])
+    batch = rollout(env, policy_fn, jax.random.key(3), params, theta, uniform, 4, 60)
+    mean, log_std = policy_fn(theta, batch.obs)
+    again = gaussian_logp(mean, log_std, batch.actions)
+    assert batch.logp_net.shape == (4, 60)
+    np.testing.assert_allclose(batch.logp_net, again, rtol=1e-5, atol=1e-5)
+    assert float(batch.mask.min()) == 0.0  # some episode ended within the horizon
+
+
+def test_rollout_logp_gives_the_same_numbers_with_fewer_matmuls():
+    """``TrainConfig.rollout_logp`` (default True) takes the importance ratio's
+    behaviour density from the rollout instead of a second forward pass over the batch:
+    the adaptation program has fewer matmuls, and the relaxed and the reusing methods
+    (whose behaviour is not the current policy) give the same curves and policies up to
+    float rounding."""
+    base = TrainConfig(env="nav-I", iterations=3, batch_episodes=4, horizon=8)
+    assert base.rollout_logp is True
+    env = envs.make("nav-I")
+    params = env.sample_params(jax.random.key(4))
+    theta = init_policy(base, jax.random.key(2))
+    meths = stack_methods([make_method("proposed", relaxed_episodes=6.0), make_method("prpg")])
+    out, dots = {}, {}
+    for flag in (True, False):
+        one = make_adapt(base.replace(rollout_logp=flag))
+        adapt = jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+        text = adapt.lower(jax.random.key(3), params, theta, meths).as_text()
+        dots[flag] = text.count("stablehlo.dot_general")
+        out[flag] = adapt(jax.random.key(3), params, theta, meths)
+    assert dots[True] < dots[False]
+    for x, y in zip(jax.tree.leaves(out[True]), jax.tree.leaves(out[False]), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-4, atol=1e-5)
+    with pytest.raises(ValueError, match="rollout_logp"):
+        base.replace(rollout_logp=1)
+
+
 def test_new_hyperparameters_and_env_params_do_not_retrace():
     cfg, env, theta = _small()
     traces = []

@@ -24,6 +24,7 @@ import pickle
 import subprocess
 import sys
 import tempfile
+import threading
 from collections.abc import Sequence
 
 #: a figure job: (name, PNG path, the positional arguments of plot_figure)
@@ -164,20 +165,19 @@ class Drawers:
         return Drawing(parts, self.timeout)
 
     def close(self) -> None:
-        for p in self._procs:
+        """End the workers: their input is closed, so each exits after its current batch
+        (a report has collected every answer by then). Their exit (an interpreter with
+        matplotlib loaded shutting down: 1 s on a CPU, about 2 s on the H100 machine) is
+        awaited by a daemon thread, not by the caller; one still running 10 s later is
+        killed."""
+        procs, self._procs = self._procs, []
+        for p in procs:
             try:
                 p.stdin.close()
             except OSError:
                 pass
-        for p in self._procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-            if p.stdout is not None:
-                p.stdout.close()
-        self._procs = []
+        if procs:
+            threading.Thread(target=_reap, args=(procs,), daemon=True).start()
         self._dir.cleanup()
 
     def __enter__(self) -> Drawers:
@@ -185,6 +185,17 @@ class Drawers:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _reap(procs: Sequence[subprocess.Popen], timeout: float = 10.0) -> None:
+    for p in procs:
+        try:
+            p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        if p.stdout is not None:
+            p.stdout.close()
 
 
 def serve(stdin=sys.stdin, stdout=sys.stdout) -> None:
