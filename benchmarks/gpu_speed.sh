@@ -25,6 +25,8 @@
 #   II-unroll10  --config unroll=10 (the rollout's time loop, 10 steps a body)
 #   II-logp0     --config rollout_logp=False (the behaviour density by a second forward
 #                pass over the batch, as before 2026-12-22; II-base takes the rollout's)
+#   II-draws0    --config draws_ahead=False (the rollout's random draws inside its time
+#                loop, as before 2026-12-22; II-base draws them ahead of it)
 # their runs.csv md5 goes to the log (the same bits as II-base or not).
 # PASSES picks and orders them (default: the six, in that order); a pass starts only
 # with at least MIN_START (60) s left and is cut at the deadline. After every pass the
@@ -84,6 +86,7 @@ for p in $PASSES; do
     II-f32) prec=highest ;;
     II-unroll10) knob="--config unroll=10" ;;
     II-logp0) knob="--config rollout_logp=False" ;;
+    II-draws0) knob="--config draws_ahead=False" ;;
   esac
   rm -rf "${W:?}/$p"  # a fresh folder: a finished one would resume and compute nothing
   tf=0

@@ -88,6 +88,7 @@ def rollout(
     horizon: int,
     normalize_actions=1.0,
     unroll: int = 1,
+    draws_ahead: bool = True,
 ) -> Batch:
     """Sample ``num_episodes`` episodes of length ``horizon``.
 
@@ -103,6 +104,12 @@ def rollout(
       unroll: time steps per iteration of the compiled loop (``lax.scan``'s ``unroll``;
         static): fewer, larger loop bodies on an accelerator, the same numbers up to
         float rounding.
+      draws_ahead: every step's random draws (the Gaussian noise, the uniform action,
+        the env's key) are made before the time loop, in one batched computation, and
+        the loop only consumes them (static; True): the same draws (a draw depends on
+        its key only), a shorter sequential loop body; the numbers move by float
+        rounding only, as XLA fuses the action's arithmetic differently. False: the
+        draws inside the loop, as before 2026-12-22 (bit for bit).
     """
     low, high = action_box(env, normalize_actions)
     act_size = env.action_size
@@ -112,12 +119,23 @@ def rollout(
         k_reset, k_steps = jax.random.split(key)
         obs0, state0 = env.reset(k_reset, env_params)
 
-        def step(carry, k):
-            obs, state, alive = carry
+        def draws(k):
             k_act, k_u, k_env = jax.random.split(k, 3)
-            mean, log_std = policy_fn(net_params, obs)
-            gauss = mean + jnp.exp(log_std) * jax.random.normal(k_act, (act_size,))
+            noise = jax.random.normal(k_act, (act_size,))
             unif = jax.random.uniform(k_u, (act_size,), minval=low, maxval=high)
+            return noise, unif, k_env
+
+        def step(carry, x):
+            obs, state, alive = carry
+            if draws_ahead:
+                noise, unif, k_env = x
+                mean, log_std = policy_fn(net_params, obs)
+                gauss = mean + jnp.exp(log_std) * noise
+            else:  # the earlier program, op for op
+                k_act, k_u, k_env = jax.random.split(x, 3)
+                mean, log_std = policy_fn(net_params, obs)
+                gauss = mean + jnp.exp(log_std) * jax.random.normal(k_act, (act_size,))
+                unif = jax.random.uniform(k_u, (act_size,), minval=low, maxval=high)
             action = jnp.where(use_uniform, unif, gauss)
             logp = gaussian_logp(mean, log_std, action)
             next_obs, next_state, reward, done, _ = env.step(
@@ -129,8 +147,12 @@ def rollout(
             out = (obs, action, jnp.where(alive, reward, 0.0), alive.astype(jnp.float32), logp)
             return (next_obs, next_state, alive & ~done), out
 
-        keys = jax.random.split(k_steps, horizon)
-        _, out = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), keys, unroll=unroll)
+        # every step's random draws at once, outside the sequential loop (the same
+        # values: a draw depends on its key only)
+        xs = jax.random.split(k_steps, horizon)
+        if draws_ahead:
+            xs = jax.vmap(draws)(xs)
+        _, out = jax.lax.scan(step, (obs0, state0, jnp.bool_(True)), xs, unroll=unroll)
         return out
 
     keys = jax.random.split(key, num_episodes)

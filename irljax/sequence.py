@@ -63,6 +63,7 @@ def make_evaluate(config: TrainConfig):
             horizon,
             method.normalize_actions,
             config.unroll,
+            config.draws_ahead,
         )
         return batch.rewards.sum(-1).mean()
 

@@ -74,7 +74,11 @@ class TrainConfig:
         (``Batch.logp_net``), instead of a second forward pass of the behaviour network
         over the whole ``[m, T]`` batch: a third of the batch's forward passes less, the
         same numbers up to float rounding (the matmuls see other shapes). False: the
-        second pass, the programs before 2026-12-22 bit for bit.
+        second pass (with ``draws_ahead=False`` too: the programs before 2026-12-22 bit
+        for bit).
+      draws_ahead: the rollout makes every step's random draws before its time loop
+        (:func:`irljax.rollout.rollout`): the same draws, a shorter sequential loop, the
+        same numbers up to float rounding. False: the draws inside the loop.
     """
 
     env: str = "nav-I"
@@ -89,6 +93,7 @@ class TrainConfig:
     on_policy: bool = False
     unroll: int = 1
     rollout_logp: bool = True
+    draws_ahead: bool = True
 
     def __post_init__(self):
         if self.learner not in LEARNERS:
@@ -109,7 +114,7 @@ class TrainConfig:
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
         ):
             raise ValueError(f"hidden must be positive integers, got {self.hidden!r}")
-        for name in ("on_policy", "rollout_logp"):
+        for name in ("on_policy", "rollout_logp", "draws_ahead"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         make_env(self.env)  # unknown env -> clear error listing the valid ones
@@ -333,6 +338,7 @@ def make_loop(config: TrainConfig) -> Loop:
             horizon,
             method.normalize_actions,
             config.unroll,
+            config.draws_ahead,
         )
 
     def iteration(ls: LoopState, n, env_params, pretrained, method: M.MethodParams):

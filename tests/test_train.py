@@ -137,6 +137,52 @@ def test_rollout_records_the_behaviour_density_of_each_action():
     assert float(batch.mask.min()) == 0.0  # some episode ended within the horizon
 
 
+def test_rollout_draws_ahead_moves_the_random_numbers_out_of_the_time_loop():
+    """``draws_ahead`` (default True): the rollout's time loop holds no random-number
+    code, and the episodes are those of the loop that draws inside (False) up to float
+    rounding (the same draws; the action's arithmetic fuses differently)."""
+    import jax.extend.core as jax_core
+
+    from irljax.policy import GaussianMLP, distribution
+    from irljax.rollout import rollout
+
+    env = envs.make("nav-II")
+    params = env.sample_params(jax.random.key(1))
+    net = GaussianMLP(action_size=env.action_size)
+    theta = init_policy(TrainConfig(env="nav-II"), jax.random.key(2))
+
+    def run(ahead):
+        def f(key):
+            pf = lambda p, o: distribution(net, p, o, 1.0)  # noqa: E731
+            return rollout(
+                env, pf, key, params, theta, jnp.array([True, False]), 2, 30, 1.0, 1, ahead
+            )
+
+        return f
+
+    def random_in_loop(ahead):
+        names = set()
+
+        def walk(jaxpr, inside):
+            for eqn in jaxpr.eqns:
+                if inside:
+                    names.add(eqn.primitive.name)
+                for sub in jax_core.jaxprs_in_params(eqn.params):
+                    walk(sub, inside or eqn.primitive.name == "scan")
+
+        walk(jax.make_jaxpr(run(ahead))(jax.random.key(3)).jaxpr, False)
+        return {n for n in names if "random" in n or "threefry" in n}
+
+    assert random_in_loop(True) == set()
+    assert random_in_loop(False)  # the check sees them where they are
+    a, b = (jax.jit(run(x))(jax.random.key(3)) for x in (True, False))
+    np.testing.assert_array_equal(a.mask, b.mask)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="draws_ahead"):
+        TrainConfig(draws_ahead="yes")
+
+
 def test_rollout_logp_gives_the_same_numbers_with_fewer_matmuls():
     """``TrainConfig.rollout_logp`` (default True) takes the importance ratio's
     behaviour density from the rollout instead of a second forward pass over the batch:
