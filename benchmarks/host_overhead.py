@@ -14,7 +14,7 @@ beside the synthetic tables so the report reads them as a sweep's.
 OUT: a scratch folder (replaced). Prints (and with --json writes) seconds per phase,
 the median over the repeats. ``--figure-processes N``: the report's figures drawn in N
 worker processes beside its tables, as ``irljax bench`` at the paper's scale does
-(:mod:`irljax.report.draw`; started before the writes, as bench starts them before its
+(:mod:`irljax.figure_workers`; started before the writes, as bench starts them before its
 suites; default 0, in this process).
 """
 
@@ -60,7 +60,7 @@ def synthetic(plan, iterations: int, rng) -> dict[str, np.ndarray]:
 def once(
     src: pathlib.Path, out: pathlib.Path, profiles: tuple[str, ...], figure_processes: int = 0
 ) -> dict[str, float]:
-    from irljax.report.draw import Drawers
+    from irljax.figure_workers import Drawers
 
     with Drawers(figure_processes) as drawers:
         return _once(src, out, profiles, drawers)

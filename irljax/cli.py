@@ -347,6 +347,25 @@ def _write_timing(root: pathlib.Path, phases: dict[str, float], start: float, qu
         print("[bench] seconds: " + ", ".join(f"{k} {v:.1f}" for k, v in out.items()), flush=True)
 
 
+def _import_report_beside() -> None:
+    """Import :mod:`irljax.report` (pandas and the statistics: about 1.5 s) in a daemon
+    thread, beside the sweep, which waits on the device or on XLA (both release the GIL)
+    for most of its time. The sweep's own modules are imported first, so the two threads
+    do not import the same modules at once. An import error is left for the report's
+    own import, which raises it with its traceback."""
+    import threading
+
+    import irljax.sweep  # noqa: F401
+
+    def work():
+        try:
+            import irljax.report  # noqa: F401
+        except Exception:  # noqa: BLE001, S110 - raised again where the report imports it
+            pass
+
+    threading.Thread(target=work, name="irljax-import-report", daemon=True).start()
+
+
 def cmd_bench(args) -> int:
     """Run the suites and write the report. Writes ``timing.json`` into the results root
     (:func:`_write_timing`): ``imports`` (process start to here: the interpreter, JAX,
@@ -389,10 +408,12 @@ def cmd_bench(args) -> int:
     with contextlib.ExitStack() as stack:
         if reports and scale == "paper":
             # the report's figures are drawn in processes started now, so that their
-            # imports are done when the report needs them (irljax.report.draw)
-            from irljax.report.draw import Drawers, default_processes
+            # imports are done when the report needs them (irljax.figure_workers), and
+            # the report package is imported in a thread while the suites compute
+            from irljax.figure_workers import Drawers, default_processes
 
             drawers = stack.enter_context(Drawers(default_processes()))
+            _import_report_beside()
         else:
             drawers = None
         _run_all(

@@ -9,7 +9,7 @@ import pytest
 # Tests run on CPU with small sizes; keep XLA from grabbing all cores' worth of threads.
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 # A bench given protocol options runs at the paper's scale and would start figure worker
-# processes (irljax.report.draw) for reports of a few lines: drawn here instead, except
+# processes (irljax.figure_workers) for reports of a few lines: drawn here instead, except
 # in the tests that set it themselves.
 os.environ.setdefault("IRLJAX_FIGURE_PROCESSES", "0")
 

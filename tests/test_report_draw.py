@@ -1,11 +1,11 @@
-"""The report's figures drawn in worker processes (irljax.report.draw): the same PNG
+"""The report's figures drawn in worker processes (irljax.figure_workers): the same PNG
 bytes as drawn in the caller, and a worker that is gone costs nothing but time."""
 
 import numpy as np
 import pytest
 
+from irljax.figure_workers import ENV_VAR, Drawers, default_processes
 from irljax.report import figures
-from irljax.report.draw import ENV_VAR, Drawers, default_processes
 
 
 def _curves():
@@ -82,3 +82,19 @@ def test_figure_processes_setting(monkeypatch):
             default_processes()
     monkeypatch.delenv(ENV_VAR)
     assert 1 <= default_processes(4) <= 4
+
+
+def test_starting_workers_does_not_import_the_report_package():
+    """``irljax bench`` starts the workers before its suites and imports the report
+    package (pandas, the statistics) in a thread beside them: the workers' module must
+    not pull it in on the main thread."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, irljax.figure_workers as w; "
+        "assert 'irljax.report' not in sys.modules, 'report imported'; "
+        "d = w.Drawers(0); d.close(); print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

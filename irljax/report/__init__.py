@@ -127,7 +127,7 @@ def write_report(
     ``report figures`` (drawing them, or with ``drawers`` waiting for them after the
     tables).
 
-    ``drawers`` (:class:`irljax.report.draw.Drawers`): draw the figures in its worker
+    ``drawers`` (:class:`irljax.figure_workers.Drawers`): draw the figures in its worker
     processes while this one builds the tables (the same files)."""
     import time
 

@@ -228,7 +228,7 @@ def write_figures(
     curves: dict, summaries: dict[str, dict], out_dir: pathlib.Path, drawers=None
 ) -> dict[str, pathlib.Path]:
     """Every figure of FIGURES whose methods have curves; {name: path}. ``drawers``
-    (:class:`irljax.report.draw.Drawers`): draw them in its worker processes (the same
+    (:class:`irljax.figure_workers.Drawers`): draw them in its worker processes (the same
     bytes); see :func:`start_figures` to draw them beside other work."""
     return start_figures(curves, summaries, out_dir, drawers)()
 
@@ -237,7 +237,7 @@ def start_figures(curves: dict, summaries: dict[str, dict], out_dir: pathlib.Pat
     """Start drawing the figures (in ``drawers``' processes where given and there is more
     than one figure, else when the result is asked for); returns a function that waits
     and returns {name: path} of the figures written."""
-    from irljax.report.draw import draw_here
+    from irljax.figure_workers import draw_here
 
     jobs = figure_jobs(curves, summaries, out_dir)
     paths = {name: p for name, p, _ in jobs}

@@ -6,14 +6,16 @@ processes EARLY (``irljax bench`` starts them before its suites, so their import
 done by the time the report needs them); each waits on its stdin for the path of a
 pickled list of figure jobs, draws them with :func:`irljax.report.figures.plot_figure`
 (the same function, the same PNG bytes as drawing in the caller), and answers with the
-path of a pickled {name: drawn}. The workers are ``python -m irljax.report.draw``
+path of a pickled {name: drawn}. The workers are ``python -m irljax.figure_workers``
 subprocesses, not ``multiprocessing`` ones: a spawned ``multiprocessing`` child
 re-imports the caller's main module, which runs an unguarded user script again.
 
 Drawing elsewhere is an optimisation only: a worker that is gone, answers nothing or
 fails has its figures drawn in the caller, where a real error is raised. A worker never
 starts a JAX backend (``JAX_PLATFORMS=cpu`` in its environment, and nothing it runs
-computes with JAX).
+computes with JAX). The module lives outside :mod:`irljax.report` so that starting the
+workers does not import the report package (pandas, the statistics: 1.5 s), which
+``irljax bench`` imports in a thread while its suites compute.
 """
 
 from __future__ import annotations
@@ -126,7 +128,7 @@ class Drawers:
             try:
                 self._procs.append(
                     subprocess.Popen(
-                        [sys.executable, "-m", "irljax.report.draw"],
+                        [sys.executable, "-m", "irljax.figure_workers"],
                         stdin=subprocess.PIPE,
                         stdout=subprocess.PIPE,
                         env=env,
