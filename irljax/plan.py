@@ -136,7 +136,7 @@ def method_table(suite: Suite, method_overrides: dict[str, float] | None = None)
     Pretraining follows the protocol (the profile's plain learner from scratch): only the
     base learner's numbers of user overrides carry over, never adaptation mechanisms."""
     ov = method_overrides or {}
-    ms = [M.from_values(v.values) for v in variants(suite, ov)]
+    ms = [v.values for v in variants(suite, ov)]
     learner_ov = {k: v for k, v in ov.items() if k in M.LEARNER_FIELDS}
     lengths = pretrain_lengths(suite)
     scratch = [
@@ -152,7 +152,7 @@ def method_table(suite: Suite, method_overrides: dict[str, float] | None = None)
     ]
     for p, v in zip(suite.profiles, scratch, strict=True):
         require_on_policy(v, f"{suite.name} {p} pretraining")
-    return M.stack_methods(ms), M.stack_methods([M.from_values(v) for v in scratch])
+    return M.stack_values(ms), M.stack_values(scratch)
 
 
 def require_on_policy(values: dict, what: str) -> None:

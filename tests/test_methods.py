@@ -168,3 +168,19 @@ def test_self_normalized_ratios_mean_one_and_bounded():
     # proportional to the ordinary cumulative ratios at each step
     plain = np.exp(np.cumsum(np.asarray(lp), axis=1))
     np.testing.assert_allclose(np.asarray(r)[:, 3], 5 * plain[:, 3] / plain[:, 3].sum(), rtol=1e-4)
+
+
+def test_stack_values_is_stack_methods_of_from_values():
+    """The sweep's method table is built on the host (one array per field), with the
+    same dtypes and bits as stacking each method's own arrays; bad tables fail clearly."""
+    vals = [M.method_values(n) for n in ("proposed", "prpg", "rwr2", "iw")]
+    vals[1] = {**vals[1], "lr": 0.03}
+    got = M.stack_values(vals)
+    ref = M.stack_methods([M.from_values(v) for v in vals])
+    for x, y in zip(jax.tree.leaves(got), jax.tree.leaves(ref), strict=True):
+        assert x.dtype == y.dtype and x.shape == y.shape == (4,)
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    with pytest.raises(ValueError, match="ratio_kind"):
+        M.stack_values([vals[0], {**vals[1], "ratio_kind": 99}])
+    with pytest.raises(ValueError, match="at least one"):
+        M.stack_values([])
