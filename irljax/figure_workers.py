@@ -169,9 +169,8 @@ class Drawers:
     def close(self) -> None:
         """End the workers: their input is closed, so each exits after its current batch
         (a report has collected every answer by then). Their exit (an interpreter with
-        matplotlib loaded shutting down: 1 s on a CPU, about 2 s on the H100 machine) is
-        awaited by a daemon thread, not by the caller; one still running 10 s later is
-        killed."""
+        matplotlib loaded shutting down: 1.07 s on a 2-core CPU) is awaited by a daemon
+        thread, not by the caller; one still running 10 s later is killed."""
         procs, self._procs = self._procs, []
         for p in procs:
             try:

@@ -293,12 +293,12 @@ def method_values(name: str, suite_kind: str = "navigation", **overrides) -> dic
 def from_values(values: dict) -> MethodParams:
     """``MethodParams`` from a complete dict of numbers (validated)."""
     validate_values(values)
-    return MethodParams(
-        **{
-            k: jnp.asarray(v, jnp.int32 if k in _INT_FIELDS else jnp.float32)
-            for k, v in values.items()
-        }
-    )
+    return MethodParams(**{k: jnp.asarray(v, _dtype(k)) for k, v in values.items()})
+
+
+def _dtype(field: str):
+    """A MethodParams field's dtype: int32 for the kinds, float32 for the numbers."""
+    return np.int32 if field in _INT_FIELDS else np.float32
 
 
 def make_method(name: str, suite_kind: str = "navigation", **overrides) -> MethodParams:
@@ -324,16 +324,11 @@ def stack_values(values: list[dict]) -> MethodParams:
         raise ValueError("stack_values needs at least one method")
     for v in values:
         validate_values(v)
-    keys = list(values[0])
-    if any(list(v) != keys for v in values):
+    keys = set(values[0])
+    if any(set(v) != keys for v in values):
         raise ValueError("stack_values: every method needs the same parameters")
     return MethodParams(
-        **{
-            k: jnp.asarray(
-                np.asarray([v[k] for v in values], np.int32 if k in _INT_FIELDS else np.float32)
-            )
-            for k in keys
-        }
+        **{k: jnp.asarray(np.asarray([v[k] for v in values], _dtype(k))) for k in keys}
     )
 
 
